@@ -11,6 +11,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/ActuatorCommand.msg"
   "msg/VehicleState.msg"
   "msg/Design.msg"
+  "msg/Vehicle.msg"
   "msg/EpisodeResult.msg"
   "msg/EpisodeProgress.msg"
   "msg/OptimizerProgress.msg"

@@ -1,6 +1,7 @@
 """Conversions between susp_interfaces messages and core arrays / result dicts."""
 from __future__ import annotations
 
+import dataclasses
 import math
 from typing import Any
 
@@ -8,13 +9,14 @@ import numpy as np
 from builtin_interfaces.msg import Time
 from susp_interfaces.msg import Design as DesignMsg
 from susp_interfaces.msg import EpisodeResult, VehicleState
+from susp_interfaces.msg import Vehicle as VehicleMsg
 
 from ..core.metrics import CORNER_KEYS, G_COUNT, METRIC_KEYS
 from ..core.model import OUT
-from ..core.params import DESIGN_NAMES, Design
+from ..core.params import DESIGN_NAMES, Design, Vehicle
 
-__all__ = ["design_to_msg", "design_from_msg", "result_to_msg", "result_from_msg", "stamp", "stamp_to_sec",
-           "fill_state", "failed_result"]
+__all__ = ["design_to_msg", "design_from_msg", "vehicle_to_msg", "vehicle_from_msg", "result_to_msg",
+           "result_from_msg", "stamp", "stamp_to_sec", "fill_state", "failed_result"]
 
 
 def stamp(t: float) -> Time:
@@ -33,6 +35,15 @@ def design_to_msg(d: Design) -> DesignMsg:
 
 def design_from_msg(m: DesignMsg) -> Design:
     return Design(**{n: getattr(m, n) for n in DESIGN_NAMES})
+
+
+def vehicle_to_msg(v: Vehicle) -> VehicleMsg:
+    return VehicleMsg(**{f.name: float(getattr(v, f.name)) for f in dataclasses.fields(Vehicle)})
+
+
+def vehicle_from_msg(m: VehicleMsg) -> Vehicle:
+    """The vehicle of a reset request (raises ConfigError naming a bad value)."""
+    return Vehicle(**{f.name: float(getattr(m, f.name)) for f in dataclasses.fields(Vehicle)})
 
 
 def result_to_msg(r: dict[str, Any], episode_id: int, t_end: float, duration: float, steps: int) -> EpisodeResult:

@@ -59,7 +59,7 @@ from .common import (
     small_qos,
     unmatched,
 )
-from .convert import design_to_msg, failed_result, fill_state, stamp
+from .convert import design_to_msg, failed_result, fill_state, stamp, vehicle_to_msg
 
 NODE = "plant"
 _ACC = [OUT["seat_acc"], OUT["body_acc"]]
@@ -184,7 +184,7 @@ class PlantNode(SuspNode):
         self._ep = ep
         self._goal_handle = goal_handle
         self._results.pop(ep_id, None)
-        reason = await self._reset_all(ep_id, duration, rate, mode, design)
+        reason = await self._reset_all(ep_id, duration, rate, mode, design, vehicle)
         if reason:
             self._ep = None
             result.result = failed_result(reason, mode, design, ep_id, 0.0, duration, 0)
@@ -228,10 +228,11 @@ class PlantNode(SuspNode):
         goal_handle.succeed()
         return result
 
-    async def _reset_all(self, ep_id: int, duration: float, rate: float, mode: str, design: Any) -> str | None:
+    async def _reset_all(self, ep_id: int, duration: float, rate: float, mode: str, design: Any,
+                         vehicle: Any) -> str | None:
         timeout = float(self.get_parameter("reset_timeout").value)
         req = ResetEpisode.Request(episode_id=ep_id, duration=duration, plant_rate=rate, mode=mode,
-                                   design=design_to_msg(design))
+                                   design=design_to_msg(design), vehicle=vehicle_to_msg(vehicle))
         for name, client in self._reset_clients.items():
             if name == "controller" and mode == "passive" and not client.service_is_ready():
                 continue  # passive episodes need no controller

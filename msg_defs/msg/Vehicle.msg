@@ -1,0 +1,15 @@
+# Fixed vehicle parameters of the 8-DOF full car (the paper's Table 1) and geometry.
+# The plant owns them (its vehicle.* parameters) and sends them with every episode reset.
+float64 mp        # passenger seat mass Mp (kg)
+float64 m         # sprung mass M (kg)
+float64 m_front   # unsprung mass per front wheel M1 = M3 (kg)
+float64 m_rear    # unsprung mass per rear wheel M2 = M4 (kg)
+float64 ix        # sprung-mass roll moment of inertia Ix (kg m^2)
+float64 iy        # sprung-mass pitch moment of inertia Iy (kg m^2)
+float64 kt        # tyre vertical stiffness Kt, every wheel (N/m)
+float64 ct        # tyre vertical damping, every wheel (N s/m); the paper neglects it (0)
+float64 a         # distance from the front axle back to the CG (m)
+float64 b         # distance from the CG to the rear axle (m)
+float64 w         # half track W, track = 2W (m)
+float64 xp        # seat position ahead of the CG (m)
+float64 yp        # seat position to the right of the CG (m)

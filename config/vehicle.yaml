@@ -1,4 +1,6 @@
-# The paper's vehicle (Table 1). Shared by every node (/**).
+# The paper's vehicle (Table 1). In the episode graph the plant owns it and sends it to the other
+# nodes with every episode reset; the section is shared (/**) so that evaluator nodes (batch
+# back-end, any name) read it too. Nodes that do not declare vehicle.* ignore it.
 # Seat: xp ahead of and yp to the right of the CG; w is the half track (2W = 1.450 m).
 /**:
   ros__parameters:

@@ -35,11 +35,10 @@ class GraphError(SuspError, RuntimeError):
 
 
 def design_params_file(design: Design, mode: str, path: Path, extra: Mapping[str, Mapping[str, Any]] | None = None) -> Path:
-    """Write a ROS parameter file giving ``design`` to plant and controller and ``mode`` to the plant."""
+    """Write a ROS parameter file giving ``design`` and ``mode`` to the plant (their one owner)."""
     import yaml
 
-    data: dict[str, Any] = {"/**": {"ros__parameters": {"design": design.as_dict()}},
-                            "plant": {"ros__parameters": {"mode": mode}}}
+    data: dict[str, Any] = {"plant": {"ros__parameters": {"design": design.as_dict(), "mode": mode}}}
     for node, params in (extra or {}).items():
         data.setdefault(node, {"ros__parameters": {}})["ros__parameters"].update(params)
     path.write_text(yaml.safe_dump(data, sort_keys=False))
@@ -138,9 +137,9 @@ class Graph:
         while time.monotonic() - t0 < max(timeout, 1.0):
             self._check_alive()
             ready = True
-            for topic, pub in (("/vehicle_state", "plant_io"), ("/road_input", "road_profile"),
-                               ("/clock", "plant_io"), ("/actuator_command", "controller_io")):
-                if pub.split("_io")[0] not in self.node_names:
+            for topic, pub in (("/vehicle_state", "plant"), ("/road_input", "road_profile"),
+                               ("/clock", "plant"), ("/actuator_command", "controller")):
+                if pub not in self.node_names:
                     continue
                 subs = self._node.get_subscriptions_info_by_topic(topic)
                 pubs = self._node.get_publishers_info_by_topic(topic)
@@ -256,15 +255,11 @@ class Graph:
         raise AssertionError("unreachable")
 
     def set_design(self, design: Design, mode: str | None = None) -> None:
-        """Set the design on the plant and the controller (and the plant's mode)."""
-        values: dict[str, Any] = {f"design.{k}": float(v) for k, v in design.as_dict().items()}
-        for node in ("plant", "controller"):
-            if node not in self.procs:
-                continue
-            vals = dict(values)
-            if node == "plant" and mode is not None:
-                vals["mode"] = mode
-            res = self.set_parameters(node, vals)
-            bad = [(k, r) for (k, (ok, r)) in zip(vals, res) if not ok]
-            if bad:
-                raise GraphError(f"node {node!r} rejected {bad[0][0]}: {bad[0][1]}")
+        """Set the design (and the mode) on the plant, their one owner; the next episode uses them."""
+        vals: dict[str, Any] = {f"design.{k}": float(v) for k, v in design.as_dict().items()}
+        if mode is not None:
+            vals["mode"] = mode
+        res = self.set_parameters("plant", vals)
+        bad = [(k, r) for (k, (ok, r)) in zip(vals, res) if not ok]
+        if bad:
+            raise GraphError(f"node 'plant' rejected {bad[0][0]}: {bad[0][1]}")

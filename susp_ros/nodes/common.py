@@ -35,6 +35,7 @@ from typing import Any
 
 import rclpy
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType, SetParametersResult
+from rclpy.callback_groups import CallbackGroup
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -47,7 +48,7 @@ from ..rosenv import discovery_defaults
 __all__ = [
     "TOPIC_CLOCK", "TOPIC_ROAD", "TOPIC_STATE", "TOPIC_COMMAND", "TOPIC_PROGRESS", "TOPIC_RESULT",
     "TOPIC_OPT_PROGRESS", "ParamSpec", "SuspNode", "lockstep_qos", "result_qos", "small_qos", "progress_qos",
-    "VEHICLE_SPECS", "DESIGN_SPECS", "LQR_SPECS", "run_node", "EPISODE_ACTION", "reset_service_name", "IoLane",
+    "VEHICLE_SPECS", "DESIGN_SPECS", "LQR_SPECS", "run_node", "EPISODE_ACTION", "reset_service_name", "Lane",
     "unmatched", "wait_matched", "flush", "FLUSH_SPEC",
 ]
 
@@ -188,32 +189,54 @@ LQR_SPECS: list[ParamSpec] = [
 ] + [ParamSpec("lqr.r", 1.0, "LQR control weight R = r I on forces in N [1/N^2]", 1e-12, 1e12, positive=True)]
 
 
-class IoLane:
-    """A lean companion node for a node's 1 kHz lockstep topics, served by its own thread.
+class _LaneGroup(CallbackGroup):
+    """Callback group of the entities a :class:`Lane` serves: no executor ever runs them."""
+
+    def can_execute(self, entity: Any) -> bool:
+        return False
+
+    def beginning_execution(self, entity: Any) -> bool:
+        return False
+
+    def ending_execution(self, entity: Any) -> None:
+        return None
+
+
+class Lane:
+    """The fast path for a node's 1 kHz lockstep subscriptions, served by its own thread.
 
     rclpy's executor rebuilds its wait set from every entity of a node on each
     wake-up; with the parameter services, action server and clients of a full
     node, its Python overhead per callback is several times the cost of a plant
-    step.  The companion node (``<owner>_io``: no parameter services, no
-    rosout) holds only the lockstep publishers and subscriptions, and the lane
-    waits on them with one fixed ``rcl`` wait set, the pattern of rclpy's own
-    ``wait_for_message``, then takes every queued message and calls the
-    subscription's callback.  Callbacks run in the lane's thread; the owner
-    guards shared state with :attr:`lock`.
+    step.  The lockstep subscriptions therefore belong to the node itself (so
+    ``ros2 node info`` lists them, and a ``__node`` remap renames them with
+    it) but sit in a callback group that executors skip
+    (:meth:`CallbackGroup.can_execute` is False, which rclpy's executors
+    honour), and this lane waits on them with one fixed ``rcl`` wait set, the
+    pattern of rclpy's own ``wait_for_message``, then takes every queued message
+    and calls the subscription's callback.  rclpy has no public wait-set API, so
+    the lane uses ``rclpy_implementation.WaitSet`` and ``take_message`` (the
+    calls ``rclpy.wait_for_message`` makes); this class is the one place that
+    does.  Callbacks run in the lane's thread; the node guards shared state
+    with :attr:`lock`.  Publishers need nothing special: the node's own
+    publishers are thread-safe.
     """
 
-    def __init__(self, owner: str) -> None:
+    def __init__(self, node: Node) -> None:
         import threading
 
-        self.node = rclpy.create_node(f"{owner}_io", start_parameter_services=False, enable_rosout=False)
+        self.node = node
+        self.group = _LaneGroup()
         self.lock = threading.RLock()
         self._stop = threading.Event()
         self._subs: list[Any] = []
-        self._thread = threading.Thread(target=self._spin, name=f"{owner}_io", daemon=True)
+        self._gc: Any = None
+        self._thread = threading.Thread(target=self._spin, name=f"{node.get_name()}_lane", daemon=True)
 
-    def subscribe(self, msg_type: Any, topic: str, callback: Callable[[Any], None], qos: QoSProfile) -> Any:
-        """Create a subscription served by this lane (call before :meth:`start`)."""
-        sub = self.node.create_subscription(msg_type, topic, callback, qos)
+    def subscribe(self, msg_type: Any, topic: str, callback: Callable[[Any], None], qos: QoSProfile,
+                  **kw: Any) -> Any:
+        """Create a subscription of the node served by this lane (call before :meth:`start`)."""
+        sub = self.node.create_subscription(msg_type, topic, callback, qos, callback_group=self.group, **kw)
         self._subs.append(sub)
         return sub
 
@@ -226,8 +249,8 @@ class IoLane:
 
         ctx = self.node.context
         self._gc = GuardCondition(None, None, context=ctx)
-        ws = _rclpy.WaitSet(len(self._subs), 1, 0, 0, 0, 0, ctx.handle)
         try:
+            ws = _rclpy.WaitSet(len(self._subs), 1, 0, 0, 0, 0, ctx.handle)
             while not self._stop.is_set() and ctx.ok():
                 ws.clear_entities()
                 for sub in self._subs:
@@ -246,23 +269,22 @@ class IoLane:
         except (ExternalShutdownException, KeyboardInterrupt, RuntimeError):
             pass
         except Exception as exc:  # noqa: BLE001 - rcl errors at shutdown
-            if ctx.ok():
+            if ctx.ok() and not self._stop.is_set():
                 self.node.get_logger().error(f"lockstep lane stopped: {type(exc).__name__}: {exc}")
 
     def destroy(self) -> None:
+        """Stop the thread (before the node's entities are destroyed)."""
         self._stop.set()
-        gc = getattr(self, "_gc", None)
+        gc = self._gc
         if gc is not None:
             try:
                 gc.trigger()
             except Exception:  # noqa: BLE001 - context already shut down
                 pass
         if self._thread.is_alive():
-            self._thread.join(timeout=1.0)
-        try:
-            self.node.destroy_node()
-        except Exception:  # noqa: BLE001 - context already shut down
-            pass
+            # the wait times out every 0.1 s and the guard condition wakes it at once; the node's
+            # subscriptions must outlive the thread's last take, so wait for it (bounded, for a wedged rmw)
+            self._thread.join(timeout=5.0)
 
 
 class SuspNode(Node):
@@ -278,7 +300,7 @@ class SuspNode(Node):
             raise ConfigError(f"node {name}: {bad[0]}")
         self.add_on_set_parameters_callback(self._on_set)
         self._warned: dict[str, float] = {}
-        self.lane: IoLane | None = None
+        self.lane: Lane | None = None
 
     def destroy_node(self) -> None:
         if self.lane is not None:
@@ -335,8 +357,7 @@ FLUSH_SPEC = ParamSpec(
 
 #: nodes of the episode graph: by the time an episode ends they have consumed every message of it
 #: that they need (the plant cannot finish without its inputs, iso_metrics not without every state)
-GRAPH_READERS = frozenset({"plant", "plant_io", "controller", "controller_io", "iso_metrics", "iso_metrics_io",
-                           "road_profile"})
+GRAPH_READERS = frozenset({"plant", "controller", "iso_metrics", "road_profile"})
 
 
 def flush(node: Any, pubs: Sequence[tuple[Any, str]], timeout: float, what: str = "") -> list[str]:

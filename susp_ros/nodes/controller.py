@@ -11,10 +11,9 @@ it (zero-order hold) until the next one; the reset response tells the plant
 how many steps that is (``command_every``).
 
 The LQR gain is designed by the core (python-control) at each episode start
-from the design in the reset request (the plant's), the vehicle parameters and
-the LQR weights, so a parameter change takes effect at the next episode.  The
-controller's own ``design.*`` parameters must match the plant's (the
-optimiser sets both); a mismatch refuses the reset with the differing key.
+from the vehicle and the design in the reset request (the plant owns both:
+the controller has no copy of them) and this node's LQR weights, so a
+parameter change takes effect at the next episode.
 """
 from __future__ import annotations
 
@@ -25,15 +24,12 @@ from susp_interfaces.srv import ResetEpisode
 from ..core import lqr as lqr_mod
 from ..core.errors import SuspError
 from ..core.model import build_model
-from ..core.params import DESIGN_NAMES
 from .common import (
-    DESIGN_SPECS,
     FLUSH_SPEC,
     LQR_SPECS,
     TOPIC_COMMAND,
     TOPIC_STATE,
-    VEHICLE_SPECS,
-    IoLane,
+    Lane,
     ParamSpec,
     SuspNode,
     flush,
@@ -42,14 +38,13 @@ from .common import (
     run_node,
     wait_matched,
 )
-from .convert import design_from_msg
+from .convert import design_from_msg, vehicle_from_msg
 
 NODE = "controller"
-SPECS: list[ParamSpec] = VEHICLE_SPECS + DESIGN_SPECS + LQR_SPECS + [
+SPECS: list[ParamSpec] = LQR_SPECS + [
     ParamSpec("rate", 1000.0, "rate at which the force is recomputed [Hz]; must divide the plant rate", 1.0,
               100000.0, positive=True),
     ParamSpec("force_limit", 0.0, "actuator force limit per corner [N]; 0 = unlimited", 0.0, 1e7),
-    ParamSpec("check_design", True, "refuse a reset whose design differs from this node's design.* parameters"),
     ParamSpec("qos_depth", 10000, "history depth of the lockstep topics [-]", 10, 1000000, read_only=True),
     FLUSH_SPEC,
 ]
@@ -61,8 +56,8 @@ class ControllerNode(SuspNode):
     def __init__(self) -> None:
         super().__init__(NODE, SPECS)
         depth = int(self.get_parameter("qos_depth").value)
-        self.lane = IoLane(NODE)
-        self._pub = self.lane.node.create_publisher(ActuatorCommand, TOPIC_COMMAND, lockstep_qos(depth))
+        self.lane = Lane(self)
+        self._pub = self.create_publisher(ActuatorCommand, TOPIC_COMMAND, lockstep_qos(depth))
         self.lane.subscribe(VehicleState, TOPIC_STATE, self.state_callback, lockstep_qos(depth))
         self.create_service(ResetEpisode, reset_service_name(NODE), self.reset_callback)
         self._K: np.ndarray | None = None
@@ -81,20 +76,15 @@ class ControllerNode(SuspNode):
     def _reset(self, req: ResetEpisode.Request, resp: ResetEpisode.Response) -> ResetEpisode.Response:
         try:
             design = design_from_msg(req.design)
+            vehicle = vehicle_from_msg(req.vehicle)
             p = self.snapshot()
-            if p["check_design"]:
-                for n in DESIGN_NAMES:
-                    mine = float(p[f"design.{n}"])
-                    if mine != getattr(design, n):
-                        raise SuspError(f"controller parameter design.{n} = {mine:g} differs from the plant's "
-                                        f"{getattr(design, n):g}; set the design on both nodes")
             ratio = float(req.plant_rate) / float(p["rate"])
             if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
                 raise SuspError(f"controller rate {p['rate']:g} Hz does not divide the plant rate {req.plant_rate:g} Hz")
             self._every = int(round(ratio))
             self._limit = float(p["force_limit"])
             if req.mode == "active":
-                model = build_model(self.vehicle(), [design])
+                model = build_model(vehicle, [design])
                 groups = {k[len("lqr.log_weight."):]: v for k, v in p.items() if k.startswith("lqr.log_weight.")}
                 self._K = lqr_mod.lqr_gain(model.A[0], model.G, lqr_mod.log_weights(groups), float(p["lqr.r"]))
             else:
@@ -106,7 +96,7 @@ class ControllerNode(SuspNode):
         self._episode = int(req.episode_id)
         self._n_steps = int(round(float(req.duration) * float(req.plant_rate)))
         self._f = np.zeros(4)
-        wait_matched(self.lane.node, [(self._pub, TOPIC_COMMAND)])
+        wait_matched(self, [(self._pub, TOPIC_COMMAND)])
         resp.success = True
         resp.command_every = self._every
         return resp

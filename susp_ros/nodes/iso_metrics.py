@@ -6,7 +6,9 @@ evaluator runs) with the recorded state x, road elevation and actuator force
 of every sample, in blocks of ``block`` samples; publishes running values on
 ``/iso_metrics/progress`` every ``progress_period`` sim seconds and, after the
 last sample of the episode (N = duration * plant rate, both from the plant's
-reset request), the complete ``/episode_result``.
+reset request), the complete ``/episode_result``.  The vehicle and the design
+come from the reset request (the plant owns them); this node's own parameters
+are only the penalty factor and its reporting settings.
 """
 from __future__ import annotations
 
@@ -24,8 +26,7 @@ from .common import (
     TOPIC_PROGRESS,
     TOPIC_RESULT,
     TOPIC_STATE,
-    VEHICLE_SPECS,
-    IoLane,
+    Lane,
     ParamSpec,
     SuspNode,
     flush,
@@ -36,10 +37,10 @@ from .common import (
     small_qos,
     wait_matched,
 )
-from .convert import design_from_msg, result_to_msg, stamp
+from .convert import design_from_msg, result_to_msg, stamp, vehicle_from_msg
 
 NODE = "iso_metrics"
-SPECS: list[ParamSpec] = VEHICLE_SPECS + [
+SPECS: list[ParamSpec] = [
     ParamSpec("alpha", 10000.0, "penalty factor alpha of eq. 17 [m/s^2 per unit of g]", 0.0, 1e9),
     ParamSpec("progress_period", 0.1, "sim time between progress messages [s]", 0.001, 100.0, positive=True),
     ParamSpec("block", 100, "samples accumulated per core update [-]", 1, 100000),
@@ -54,7 +55,7 @@ class IsoMetricsNode(SuspNode):
     def __init__(self) -> None:
         super().__init__(NODE, SPECS)
         depth = int(self.get_parameter("qos_depth").value)
-        self.lane = IoLane(NODE)
+        self.lane = Lane(self)
         self.lane.subscribe(VehicleState, TOPIC_STATE, self.state_callback, lockstep_qos(depth))
         self._pub_progress = self.create_publisher(EpisodeProgress, TOPIC_PROGRESS, small_qos())
         self._pub_result = self.create_publisher(EpisodeResult, TOPIC_RESULT, result_qos())
@@ -69,7 +70,7 @@ class IsoMetricsNode(SuspNode):
     def _reset(self, req: ResetEpisode.Request, resp: ResetEpisode.Response) -> ResetEpisode.Response:
         try:
             self._design = design_from_msg(req.design)
-            self._model = build_model(self.vehicle(), [self._design])
+            self._model = build_model(vehicle_from_msg(req.vehicle), [self._design])
         except SuspError as exc:
             resp.success, resp.message = False, str(exc)
             self._episode = None

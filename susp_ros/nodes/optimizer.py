@@ -9,10 +9,12 @@ while this node spins.  Candidates are evaluated by one of two back-ends
   named in ``evaluators`` and sent as ``EvaluateDesigns`` goals to
   ``/<name>/evaluate``; a chunk whose evaluator does not answer within
   ``eval_timeout`` is retried on the other evaluators.
-* ``graph``: each candidate goes through the real node graph: the design
-  (and, with ``with_lqr``, the LQR weights) is set on the ``plant`` and
-  ``controller`` nodes through their parameter services, then one episode
-  runs through the plant's ``/run_episode`` action.
+* ``graph``: each candidate goes through the real node graph: the design is
+  set on the ``plant`` (its one owner; the plant sends it to the other nodes
+  with the episode reset) and, with ``with_lqr``, the LQR weights on the
+  ``controller``, through their parameter services; then one episode runs
+  through the plant's ``/run_episode`` action.  At the end the graph is left
+  holding the best design found (and its LQR weights).
 
 Progress is logged and published on ``/optimizer/progress`` after every
 generation / temperature step.  Every trial is appended to ``trial_log``
@@ -130,6 +132,8 @@ class OptimizerNode(SuspNode):
                 tmp.write_text(json.dumps(summary, indent=1, default=_jsonable))
                 tmp.replace(path)
             best = res.best
+            if p["backend"] == "graph":
+                self._hold_best(res.best_x)
             if "design" in best and "seat_wrms" in best:
                 self._pub_best.publish(result_to_msg(best, 0, 0.0, float(p["episode_duration"]), 0))
             self.get_logger().info(f"done: best objective {res.best_objective:.5g} after {res.n_evals} evaluations "
@@ -272,19 +276,29 @@ class OptimizerNode(SuspNode):
             if not r.successful:
                 raise EvaluationError(f"node {node!r} rejected {k}: {r.reason}")
 
+    def _hold_best(self, best_x: np.ndarray) -> None:
+        """Leave the graph holding the best design (and LQR weights) found, not the last candidate."""
+        X = np.asarray(best_x, dtype=float)[None, :]
+        designs, lw = self._space.split_batch(X)
+        self._set("plant", {**{f"design.{n}": float(v) for n, v in zip(DESIGN_NAMES, designs[0])},
+                            "mode": self._p["mode"]})
+        if self._space.with_lqr:
+            from ..core.lqr import WEIGHT_GROUPS
+            self._set("controller", {f"lqr.log_weight.{g}": float(lw[0][idx[0]]) for g, idx in WEIGHT_GROUPS.items()})
+        self.get_logger().info("the graph now holds the best design (plant design.*" +
+                               (", controller lqr.log_weight.*)" if self._space.with_lqr else ")"))
+
     def _evaluate_graph(self, X: np.ndarray) -> list[dict[str, Any]]:
         designs, lw = self._space.split_batch(X)
         out = []
         timeout = float(self._p["eval_timeout"])
         for i in range(designs.shape[0]):
             dv = {f"design.{n}": float(v) for n, v in zip(DESIGN_NAMES, designs[i])}
-            self._set("plant", {**dv, "mode": self._p["mode"]})
-            ctl = dict(dv)
-            if self._space.with_lqr:
+            self._set("plant", {**dv, "mode": self._p["mode"]})  # the plant owns the design
+            if self._space.with_lqr:  # the controller owns its weights
                 from ..core.lqr import WEIGHT_GROUPS
-                for g, idx in WEIGHT_GROUPS.items():
-                    ctl[f"lqr.log_weight.{g}"] = float(lw[i][idx[0]])
-            self._set("controller", ctl)
+                self._set("controller", {f"lqr.log_weight.{g}": float(lw[i][idx[0]])
+                                         for g, idx in WEIGHT_GROUPS.items()})
             self._episode_id += 1
             gf = self._episode.send_goal_async(RunEpisode.Goal(episode_id=self._episode_id,
                                                                duration=float(self._p["episode_duration"])))

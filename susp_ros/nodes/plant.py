@@ -48,7 +48,7 @@ from .common import (
     TOPIC_ROAD,
     TOPIC_STATE,
     VEHICLE_SPECS,
-    IoLane,
+    Lane,
     ParamSpec,
     SuspNode,
     flush,
@@ -123,11 +123,10 @@ class PlantNode(SuspNode):
     def __init__(self) -> None:
         super().__init__(NODE, SPECS)
         depth = int(self.get_parameter("qos_depth").value)
-        self.lane = IoLane(NODE)
-        io = self.lane.node
+        self.lane = Lane(self)
         self._lock = self.lane.lock
-        self._pub_clock = io.create_publisher(ClockMsg, TOPIC_CLOCK, small_qos())
-        self._pub_state = io.create_publisher(VehicleState, TOPIC_STATE, lockstep_qos(depth))
+        self._pub_clock = self.create_publisher(ClockMsg, TOPIC_CLOCK, small_qos())
+        self._pub_state = self.create_publisher(VehicleState, TOPIC_STATE, lockstep_qos(depth))
         self.lane.subscribe(RoadInput, TOPIC_ROAD, self.road_callback, lockstep_qos(depth))
         self.lane.subscribe(ActuatorCommand, TOPIC_COMMAND, self.command_callback, lockstep_qos(depth))
         self.create_subscription(EpisodeResult, TOPIC_RESULT, self.result_callback, result_qos())
@@ -192,8 +191,7 @@ class PlantNode(SuspNode):
             return result
         # a subscriber that joined just before the episode (recorder, topic echo) gets every sample
         t0 = time.monotonic()
-        io = self.lane.node
-        while unmatched(io, [(self._pub_state, TOPIC_STATE), (self._pub_clock, TOPIC_CLOCK)]) \
+        while unmatched(self, [(self._pub_state, TOPIC_STATE), (self._pub_clock, TOPIC_CLOCK)]) \
                 and time.monotonic() - t0 < 3.0:
             await self._sleep(0.01)
         ep.started = True

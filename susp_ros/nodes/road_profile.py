@@ -1,8 +1,8 @@
 """``road_profile`` node: publishes the road input under the four wheels on sim time.
 
 On ``/road_profile/reset_episode`` it builds the configured road (parameters
-``road.type`` and ``road.<type>.<key>``; the vehicle's a and b give the
-wheelbase delay), samples the whole episode with the core (the same samples
+``road.type`` and ``road.<type>.<key>``; the axle distances a and b of the
+vehicle in the plant's reset request give the wheelbase delay), samples the whole episode with the core (the same samples
 the batch evaluator uses) and then publishes sample k (stamp t_k = k dt) on
 ``/road_input`` as soon as the plant's ``/clock`` has reached t_k - lookahead
 (``lookahead`` steps, default 200): the plant never waits for the road, and
@@ -53,8 +53,6 @@ def _road_specs() -> list[ParamSpec]:
              ParamSpec("road.csv.path", "", "measured profile CSV with columns x (m), left, right (m) or z"),
              ParamSpec("road.csv.speed", 20.0, "vehicle speed over the measured profile [m/s]", 0.1, 100.0,
                        positive=True),
-             ParamSpec("vehicle.a", 1.524, "CG to front axle a [m]", 0.1, 5.0, positive=True),
-             ParamSpec("vehicle.b", 1.156, "CG to rear axle b [m]", 0.1, 5.0, positive=True),
              ParamSpec("lookahead", 200, "road samples published ahead of the clock [steps]", 1, 100000),
              ParamSpec("qos_depth", 10000, "history depth of /road_input [-]", 10, 1000000, read_only=True),
              FLUSH_SPEC]
@@ -90,14 +88,13 @@ class RoadProfileNode(SuspNode):
         self._episode = 0
         self._dt = 1e-3
 
-    def build_road(self) -> road_mod.Road:
-        """The road of the current parameters (raises SuspError with the bad key)."""
-        p = self.snapshot()
-        return road_from_flat(p, float(p["vehicle.a"]), float(p["vehicle.b"]))
+    def build_road(self, a: float, b: float) -> road_mod.Road:
+        """The road of the current parameters for axle distances ``a``, ``b`` (raises SuspError with the bad key)."""
+        return road_from_flat(self.snapshot(), a, b)
 
     def reset_callback(self, req: ResetEpisode.Request, resp: ResetEpisode.Response) -> ResetEpisode.Response:
         try:
-            road = self.build_road()
+            road = self.build_road(float(req.vehicle.a), float(req.vehicle.b))
             _, q, qd = road_mod.sample_road(road, float(req.duration), float(req.plant_rate))
         except SuspError as exc:
             resp.success, resp.message = False, f"road: {exc}"

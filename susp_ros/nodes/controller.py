@@ -68,6 +68,10 @@ class ControllerNode(SuspNode):
         self._f = np.zeros(4)
         self._sat = False
         self.lane.start()
+        # python-control (the LQR solver) takes seconds to import on a loaded machine: import it now,
+        # in the background, rather than inside the first active reset, which the plant times
+        import threading
+        threading.Thread(target=_preload_lqr, name="preload_lqr", daemon=True).start()
 
     def reset_callback(self, req: ResetEpisode.Request, resp: ResetEpisode.Response) -> ResetEpisode.Response:
         with self.lane.lock:
@@ -132,6 +136,13 @@ class ControllerNode(SuspNode):
         if msg.step + self._every > self._n_steps:  # the episode's last command
             flush(self, [(self._pub, TOPIC_COMMAND)], float(self.get_parameter("flush_timeout").value),
                   f"episode {self._episode}: ")
+
+
+def _preload_lqr() -> None:
+    try:
+        import control  # noqa: F401 - warms the import for lqr_mod.lqr_gain
+    except Exception:  # noqa: BLE001 - the reset reports a missing solver with its own words
+        pass
 
 
 def main(args: list[str] | None = None) -> int:

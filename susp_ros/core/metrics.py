@@ -101,16 +101,17 @@ class Limits:
     alpha: float = 10000.0         # penalty factor (the paper: 8000-10000)
 
 
-def body_mode_frequency(model: FullCarModel) -> np.ndarray:
+def body_mode_frequency(model: FullCarModel, eig: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
     """Damped frequency (Hz) of the lowest body bounce/pitch mode, per design.
 
     Modes are the eigenvectors of the passive A.  A mode counts as a body
     bounce/pitch mode when the kinetic-energy share of Z and theta in its
     position part exceeds that of the seat, of roll and of the wheels.  The
     smallest damped frequency |Im(lambda)| / (2 pi) among them is returned.
+    ``eig``: ``np.linalg.eig(model.A)`` if the caller has it already.
     """
     A = model.A
-    lam, vec = np.linalg.eig(A)
+    lam, vec = np.linalg.eig(A) if eig is None else eig
     pos = vec[:, 0::2, :]  # (P, 8, 16) positions of each mode
     mdiag = np.diag(model.M)[None, :, None]
     e = mdiag * np.abs(pos) ** 2

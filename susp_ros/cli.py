@@ -18,6 +18,7 @@ __all__ = ["main", "SUBCOMMANDS"]
 #: modules that register sub-commands, in help order
 SUBCOMMANDS: tuple[str, ...] = (
     "susp_ros.commands.eval_cmd",    # susp eval
+    "susp_ros.commands.freq_cmd",    # susp freq
     "susp_ros.commands.sim_cmd",     # susp sim
     "susp_ros.commands.optimize_cmd",  # susp optimize
     "susp_ros.commands.bag_cmd",     # susp bag info|play|metrics|plot|recover

@@ -18,6 +18,11 @@ def register(sub: Any) -> None:
                    help="preset name (paper-ga-passive, paper-ga-active, paper-sa-passive, paper-sa-active) "
                         "or a ROS parameter YAML file with design.kp .. design.cr")
     add_episode_arguments(p)
+    p.add_argument("--method", choices=("time", "spectral"), default="time",
+                   help="time: simulate the episode (default); spectral: RMS values on an ISO 8608 random road "
+                        "from the frequency responses (susp_ros.core.frequency)")
+    from .freq_cmd import add_road_arguments
+    add_road_arguments(p)
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run)
 
@@ -26,6 +31,9 @@ def run(args: argparse.Namespace) -> int:
     from ..core.evaluate import evaluate_one
     from ..core.params import load_design
 
+    if getattr(args, "method", "time") == "spectral":
+        from .freq_cmd import run_spectral_eval
+        return run_spectral_eval(args)
     design, label = load_design(args.design)
     cfg = episode_config_from_args(args)
     r = evaluate_one(design, cfg)

@@ -30,6 +30,11 @@ def register(sub: Any) -> None:
     p.add_argument("--resume", metavar="LOG", default=None, help="continue the run recorded in LOG")
     p.add_argument("--out", default=None, help="also write the summary JSON here")
     p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--objective", choices=("time", "spectral"), default="time",
+                   help="time: the paper's episode through the nodes (default); spectral: ride comfort on an "
+                        "ISO 8608 random road from the frequency responses, in this process (ga, sa, sa-scipy)")
+    from .freq_cmd import add_road_arguments
+    add_road_arguments(p)
     p.set_defaults(func=run)
 
 
@@ -131,6 +136,9 @@ def _start_client(g: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    if getattr(args, "objective", "time") == "spectral":
+        from .freq_cmd import run_spectral_optimize
+        return run_spectral_optimize(args)
     bar = _Bar(quiet=args.json)
     s = optimize(args.method, args.mode, args.seed, args.budget, backend=args.backend, evaluators=args.evaluators,
                  pop_size=args.pop_size, with_lqr=args.with_lqr, duration=args.duration, log=args.log,

@@ -1,0 +1,193 @@
+"""``susp freq``: frequency response functions of a design; spectral evaluation on ISO 8608 roads.
+
+``susp freq`` prints the FRFs (passive, or closed loop with the LQR of the
+configuration).  The spectral evaluation behind ``susp eval --method spectral``
+and the spectral branch of ``susp optimize --objective spectral`` live here too, so
+that ``eval_cmd`` and ``optimize_cmd`` only add flags and a branch.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from typing import Any
+
+__all__ = ["register", "add_road_arguments", "spectral_road", "run_spectral_eval", "run_spectral_optimize",
+           "format_spectral"]
+
+
+def register(sub: Any) -> None:
+    from ..config import add_episode_arguments
+
+    p = sub.add_parser("freq", help="frequency response functions of a design (no ROS)",
+                       description="FRFs from the road displacement under each wheel (FL RL FR RR, m) to seat, "
+                                   "body, pitch and roll acceleration, suspension travel, tyre deflection and "
+                                   "dynamic tyre load, passive or with the LQR closed loop; SI units per metre.")
+    p.add_argument("--design", default="paper-ga-passive", help="preset name or a ROS parameter YAML file")
+    p.add_argument("--freqs", default=None, help="comma-separated frequencies in Hz (default: a log grid)")
+    p.add_argument("--fmin", type=float, default=0.1, help="log grid start (Hz), default 0.1")
+    p.add_argument("--fmax", type=float, default=100.0, help="log grid end (Hz), default 100")
+    p.add_argument("--points", type=int, default=61, help="log grid points, default 61")
+    p.add_argument("--outputs", default=None, help="comma-separated outputs (default: all of FRF_OUTPUTS)")
+    add_episode_arguments(p)
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=run)
+
+
+def _model_and_gain(args: argparse.Namespace) -> tuple[Any, Any, Any, str, Any]:
+    from ..config import episode_config_from_args
+    from ..core import lqr
+    from ..core.model import build_model
+    from ..core.params import load_design
+
+    design, label = load_design(args.design)
+    cfg = episode_config_from_args(args)
+    model = build_model(cfg.vehicle, [design])
+    K = None
+    if cfg.mode == "active":
+        K = lqr.lqr_gain(model.A[0], model.G, list(cfg.lqr_log_weights), cfg.lqr_r)
+    return model, K, cfg, label, design
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..core.errors import ParameterError
+    from ..core.frequency import FRF_OUTPUTS, frequency_response, log_grid
+
+    model, K, cfg, label, _ = _model_and_gain(args)
+    if args.freqs:
+        try:
+            f = [float(x) for x in args.freqs.split(",") if x.strip()]
+        except ValueError:
+            raise ParameterError(f"--freqs must be comma-separated numbers (Hz), got {args.freqs!r}") from None
+    else:
+        f = log_grid(args.fmin, args.fmax, args.points)
+    outs = tuple(o.strip() for o in args.outputs.split(",")) if args.outputs else FRF_OUTPUTS
+    frf = frequency_response(model, f, K=K, outputs=outs)
+    if args.json:
+        d = frf.to_json(0)
+        d.update(design_name=label, mode=cfg.mode, units="SI per m of road displacement")
+        print(json.dumps(d))
+        return 0
+    print(f"FRF of {label} ({cfg.mode}), per m of road displacement; |H| and phase (deg) for inputs "
+          + " ".join(frf.inputs))
+    for a, o in enumerate(frf.outputs):
+        print(f"\n{o}")
+        print("  f (Hz)  " + "".join(f"{i + ' |H|':>12}{'deg':>7}" for i in frf.inputs))
+        for k, fk in enumerate(frf.freq_hz):
+            print(f"{fk:9.3f} " + "".join(f"{frf.mag[0, a, b, k]:12.4g}{frf.phase_deg[0, a, b, k]:7.0f}"
+                                        for b in range(len(frf.inputs))))
+    return 0
+
+
+# ------------------------------------------------------------------ spectral evaluation
+def add_road_arguments(p: argparse.ArgumentParser) -> None:
+    """``--road-class`` and ``--speed`` (ISO 8608 road of the spectral method)."""
+    p.add_argument("--road-class", default=None, choices=tuple("ABCDEFGH"),
+                   help="ISO 8608 class of the spectral method (default: the params file's iso8608 road, else C)")
+    p.add_argument("--speed", type=float, default=None,
+                   help="speed (m/s) of the spectral method (default: the params file's, else 20)")
+
+
+def spectral_road(args: argparse.Namespace, cfg: Any) -> Any:
+    """The ISO 8608 road: the params file's (``road.type: iso8608``) with the flags applied, else C at 20 m/s."""
+    from dataclasses import replace
+
+    from ..core.errors import ConfigError
+    from ..core.road import ISO8608Road
+
+    files = getattr(args, "params_file", None) or []
+    base = cfg.road if cfg is not None and isinstance(cfg.road, ISO8608Road) and files else None
+    if base is None and files and cfg is not None and any(
+            k.startswith("road.") for f in files for k in _flat(f)):
+        raise ConfigError(f"the spectral method needs an ISO 8608 road (road.type: iso8608); the parameter "
+                          f"file(s) give {type(cfg.road).__name__}")
+    if base is None:
+        v = cfg.vehicle if cfg is not None else None
+        base = ISO8608Road("C", 20.0, **({} if v is None else {"a": v.a, "b": v.b}))
+    kw: dict[str, Any] = {}
+    if args.road_class:
+        kw["road_class"] = args.road_class
+    if args.speed is not None:
+        kw["speed"] = args.speed
+    return replace(base, **kw) if kw else base
+
+
+def _flat(path: str) -> dict[str, Any]:
+    from ..core.params import load_params_file
+    return load_params_file(path)
+
+
+def run_spectral_eval(args: argparse.Namespace) -> int:
+    """``susp eval --method spectral``: print the spectral metrics of one design."""
+    from ..core.frequency import spectral_metrics
+
+    model, K, cfg, label, _ = _model_and_gain(args)
+    road = spectral_road(args, cfg)
+    r = spectral_metrics(model, road, K, limits=cfg.limits, mode=cfg.mode).one(0)
+    r["design_name"] = label
+    if args.json:
+        print(json.dumps(r, indent=2))
+    else:
+        print(format_spectral(r))
+    return 0
+
+
+_ROWS = (
+    ("seat_wrms", "Wk-weighted RMS seat acceleration", "m/s^2"),
+    ("body_wrms", "Wk-weighted RMS sprung-mass acceleration", "m/s^2"),
+    ("seat_acc_rms", "RMS seat acceleration", "m/s^2"),
+    ("body_acc_rms", "RMS sprung-mass acceleration", "m/s^2"),
+    ("pitch_acc_rms", "RMS pitch acceleration", "rad/s^2"),
+    ("roll_acc_rms", "RMS roll acceleration", "rad/s^2"),
+    ("seat_jerk_rms", "RMS seat jerk", "m/s^3"),
+    ("travel_rms", "RMS suspension travel FL RL FR RR", "m"),
+    ("tyre_defl_rms", "RMS tyre deflection FL RL FR RR", "m"),
+    ("tyre_load_rms", "RMS dynamic tyre load FL RL FR RR", "N"),
+    ("tyre_load_ratio_rms", "RMS dynamic / static tyre load", "-"),
+    ("force_rms", "RMS actuator force FL RL FR RR", "N"),
+    ("natural_freq_hz", "natural frequency (lowest body mode)", "Hz"),
+    ("objective", "penalised objective Y (random road)", "m/s^2"),
+)
+
+
+def format_spectral(r: dict[str, Any]) -> str:
+    """Readable table of one spectral result dict."""
+    def fmt(v: Any) -> str:
+        return "  ".join(f"{x:.4g}" for x in v) if isinstance(v, list) else f"{v:.4g}"
+
+    rd = r["road"]
+    lines = [f"design {r.get('design_name', '')} ({r['mode']}), spectral on ISO 8608 class {rd['road_class']} "
+             f"at {rd['speed']:g} m/s (independent tracks, rear delayed {rd['tau']:.3f} s): "
+             + ", ".join(f"{k}={v:g}" for k, v in r["design"].items())]
+    for k, text, unit in _ROWS:
+        lines.append(f"  {text:<42} {fmt(r[k]):>36} {unit}")
+    viol = [f"g{i + 1}={g:.3g}" for i, g in enumerate(r["g"]) if g is not None and g > 0]
+    lines.append(f"  comfort (ISO 2631-1): {r['comfort']}")
+    lines.append(f"  constraints applied: {' '.join(r['g_applied'])} (max values as {r['peak_factor']:g} sigma)")
+    lines.append(f"  feasible: {r['feasible']}" + (f"  (violated: {', '.join(viol)})" if viol else ""))
+    if r.get("error"):
+        lines.append(f"  error: {r['error']}")
+    return "\n".join(lines)
+
+
+def run_spectral_optimize(args: argparse.Namespace) -> int:
+    """``susp optimize --objective spectral``: GA / SA in this process on the spectral evaluator."""
+    from ..optim.spectral import optimize_spectral
+
+    road = spectral_road(args, None)  # the paper's vehicle, default LQR weights
+    s = optimize_spectral(args.method, args.mode, args.seed, args.budget, road, with_lqr=args.with_lqr,
+                          pop_size=args.pop_size or None, log=args.log, resume=args.resume)
+    if args.out:
+        from pathlib import Path
+        Path(args.out).write_text(json.dumps(s, indent=1))
+    best = dict(s["best"])
+    best["optimization"] = {k: s[k] for k in ("method", "seed", "budget", "pop_size", "n_evals", "wall_time_s",
+                                              "feasible_any", "trial_log", "objective_kind") if k in s}
+    if args.json:
+        print(json.dumps(best, indent=2))
+    else:
+        print(format_spectral(best))
+        o = best["optimization"]
+        print(f"  {o['method']} seed {o['seed']}: {o['n_evals']} spectral evaluations in {o['wall_time_s']:.2f} s",
+              file=sys.stdout)
+    return 0

@@ -6,7 +6,7 @@ import sys
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-SCRIPTS = ["bench_core.py", "bench_graph.py", "bench_recorder.py", "bench_optimizer.py"]
+SCRIPTS = ["bench_core.py", "bench_frequency.py", "bench_graph.py", "bench_recorder.py", "bench_optimizer.py"]
 
 
 def main() -> int:

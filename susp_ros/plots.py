@@ -479,3 +479,88 @@ def plot_pareto(F: np.ndarray, path: Path,
             # below the panels: an "outside upper" legend would overlap the suptitle
             fig.legend(handles, names, loc="outside lower center", ncol=min(len(handles), 5), frameon=False)
         return _save(fig, path, dpi)
+
+
+# ---------------------------------------------------------------------------- frequency domain
+
+def plot_transmissibility(curves: Mapping[str, tuple[np.ndarray, np.ndarray, np.ndarray]], path: Path,
+                          weighting: tuple[np.ndarray, np.ndarray] | None = None,
+                          title: str = "Transmissibility, road under all four wheels in phase",
+                          dpi: int = 110) -> Path:
+    """|FRF| of seat acceleration and dynamic tyre load per metre of road, log-log, one line per design.
+
+    Parameters
+    ----------
+    curves : label -> ``(f, seat, load)``: f (n,) Hz, seat (n,) |seat acceleration / road| (m/s^2 per m),
+        load (n,) |dynamic tyre load / road| (N per m)
+    path : PNG file written
+    weighting : optional ``(f, |W|)`` drawn dashed on a second axis of the seat panel (e.g. ISO 2631-1 Wk)
+    """
+    if not curves:
+        raise ValueError("curves is empty")
+    with _figure((12.0, 4.6), 1, 2, layout="constrained") as (fig, axes):
+        for k, (name, (f, seat, load)) in enumerate(curves.items()):
+            axes[0].loglog(f, seat, label=name, **_style(k))
+            axes[1].loglog(f, load, label=name, **_style(k))
+        axes[0].set_ylabel(_pretty("|seat acceleration / road| (m/s^2 per m)"))
+        axes[1].set_ylabel("|dynamic tyre load FL / road| (N per m)")
+        for ax in axes:
+            ax.set_xlabel("frequency (Hz)")
+            ax.grid(True, which="both", alpha=0.4)
+        if weighting is not None:
+            ax2 = axes[0].twinx()
+            ax2.semilogx(weighting[0], weighting[1], color="0.35", linestyle=(0, (4, 2)), linewidth=1.2,
+                         label="ISO 2631-1 Wk")
+            ax2.set_ylabel("|Wk| (-)")
+            ax2.set_ylim(0.0, 1.2)
+            ax2.legend(loc="lower center", frameon=False)
+        axes[0].legend(loc="upper left", fontsize=9)
+        fig.suptitle(title)
+        return _save(fig, path, dpi)
+
+
+def plot_spectral_comfort(speeds: np.ndarray, values: Mapping[str, Mapping[str, np.ndarray]], path: Path,
+                          bands: Sequence[tuple[str, float | None, float | None]] | None = None,
+                          title: str = "Spectral ride comfort on ISO 8608 roads", dpi: int = 110) -> Path:
+    """Wk-weighted RMS seat acceleration against speed, one panel per design, one line per road class.
+
+    Parameters
+    ----------
+    speeds : (n,) m/s
+    values : design label -> {road class: (n,) seat a_w (m/s^2)}
+    bands : comfort reactions ``(label, lower, upper)`` shaded behind the lines
+        (default ISO 2631-1 Annex C, :data:`susp_ros.core.iso2631.COMFORT_BANDS`)
+    """
+    if not values:
+        raise ValueError("values is empty")
+    if bands is None:
+        from .core.iso2631 import COMFORT_BANDS
+        bands = COMFORT_BANDS
+    speeds = np.asarray(speeds, dtype=float)
+    n = len(values)
+    with _figure((4.6 * n, 4.6), 1, n, layout="constrained", sharey=True) as (fig, axes):
+        axes = np.atleast_1d(axes)
+        allv = np.concatenate([np.asarray(v, dtype=float).ravel() for d in values.values() for v in d.values()])
+        lo, hi = max(np.nanmin(allv) / 1.5, 1e-3), np.nanmax(allv) * 1.5
+        grey = ("#ffffff", "#eeeeee", "#dddddd", "#cccccc", "#bbbbbb", "#aaaaaa")
+        for ax, (name, by_class) in zip(axes, values.items()):
+            for j, (label, b0, b1) in enumerate(bands):
+                ax.axhspan(b0 if b0 is not None else lo, b1 if b1 is not None else hi,
+                           color=grey[j % len(grey)], alpha=0.6, zorder=0, linewidth=0)
+                if b0 is not None:
+                    ax.axhline(b0, color="0.5", linewidth=0.6, zorder=1)
+                    ax.text(speeds[0], b0 * 1.03, label, fontsize=7, color="0.3", va="bottom", zorder=1)
+            for k, (cls, y) in enumerate(by_class.items()):
+                ax.semilogy(speeds, y, marker=_MARKERS[(k + 2) % len(_MARKERS)], markersize=4,
+                            label=f"class {cls}", zorder=3, **_style(k))
+            ax.set_ylim(lo, hi)
+            ax.set_title(name, fontsize=10)
+            ax.set_xlabel("speed (m/s)")
+            ax.grid(True, which="both", alpha=0.3)
+        axes[0].set_ylabel(_pretty("seat a_w, Wk-weighted RMS (m/s^2)"))
+        axes[-1].legend(loc="lower right", fontsize=8)
+        fig.suptitle(title)
+        return _save(fig, path, dpi)
+
+
+__all__ += ["plot_transmissibility", "plot_spectral_comfort"]

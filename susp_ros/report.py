@@ -138,7 +138,7 @@ def _table3(graph: Mapping[str, Mapping[str, Any]], optima: Mapping[str, Mapping
 def write_report(out_dir: Path, *, graph: Mapping[str, Mapping[str, Any]], optima: Mapping[str, Mapping[str, Any]],
                  study: Mapping[str, Any], figures: Sequence[Path], timings: Mapping[str, float],
                  bags: Sequence[Path] = (), pareto: Mapping[str, Any] | None = None,
-                 notes: Sequence[str] = ()) -> tuple[Path, Path]:
+                 notes: Sequence[str] = (), sections: Sequence[str] = ()) -> tuple[Path, Path]:
     """Write ``report.md`` and ``report.html`` into ``out_dir``; return their paths."""
     L: list[str] = ["# susp_ros: reproduction of 'Optimal Design of Passenger Car Suspension for Ride and Road Holding'",
                     "",
@@ -198,6 +198,7 @@ def write_report(out_dir: Path, *, graph: Mapping[str, Mapping[str, Any]], optim
           "model), jerk (backward difference of the sampled acceleration), the LQR weights (ours are fitted; the "
           "paper gives none), and the roll excitation by the 0.2 s left/right delay.", ""]
     L += [f"- {n}" for n in notes]
+    L += ["", *sections] if sections else []
     L += ["", "## Run times", "", "| step | wall time (s) |", "|---|---|"] + [f"| {k} | {v:.1f} |" for k, v in timings.items()]
     L += ["", "The paper reports 1790 s (GA) and 2050 s (SA) per passive optimisation in MATLAB.", ""]
     if bags:

@@ -127,10 +127,16 @@ def run_demo(out: Path, *, seed: int = 1, scale: float = 1.0, record: bool = Tru
                                                    max(graph["paper-ga-passive"]["travel_max"])])}
         figs.append(plots.plot_pareto(F, out / "figures" / "pareto.png", highlight=hl))
     timings["studies and figures"] = time.monotonic() - t0
+    t0 = time.monotonic()
+    _say("frequency domain: transmissibility and spectral comfort")
+    from ..report_frequency import frequency_study
+    freq_lines, freq_figs = frequency_study(out / "figures", optima.get("ga-passive", {}).get("best", {}).get("design"))
+    figs += freq_figs
+    timings["frequency domain (FRFs, spectral comfort A-E at 10-40 m/s)"] = time.monotonic() - t0
     timings["whole demo"] = time.monotonic() - t_all
     # figures are referenced relative to report.md
     rel = [Path("figures") / p.name for p in figs]
     md, _ = write_report(out, graph=graph, optima=optima, study=study, figures=rel, timings=timings, bags=bags,
-                         pareto=pareto, notes=notes)
+                         pareto=pareto, notes=notes, sections=freq_lines)
     (out / "graph_results.json").write_text(json.dumps(graph, indent=1))
     return md

@@ -101,6 +101,7 @@ frequencies) as in the time domain (properties of the design).  Not applied
 """
 from __future__ import annotations
 
+import functools
 import importlib.util
 import math
 import os
@@ -420,12 +421,17 @@ class Quadrature:
             raise ParameterError(f"integration band must satisfy 0 < f_lo < f_hi, got {f_lo!r} .. {f_hi!r}")
         u0, u1 = math.log(f_lo), math.log(f_hi)
         n = max(1, int(math.ceil(self.panels_per_decade * (u1 - u0) / math.log(10.0))))
-        x, w = np.polynomial.legendre.leggauss(self.order)
+        x, w = _leggauss(self.order)
         edges = np.linspace(u0, u1, n + 1)
         h = np.diff(edges)[:, None] / 2.0
         u = (edges[:-1, None] + h * (x[None] + 1.0)).reshape(-1)
         f = np.exp(u)
         return f, (h * w[None]).reshape(-1) * f
+
+
+@functools.lru_cache(maxsize=16)
+def _leggauss(order: int) -> tuple[np.ndarray, np.ndarray]:
+    return np.polynomial.legendre.leggauss(order)
 
 
 #: scalar spectral metrics (m/s^2, rad/s^2, m/s^3, Hz) and the per-corner ones (4 values, FL RL FR RR)

@@ -89,9 +89,9 @@ def test_node_remap_gives_each_name_once(tmp_path):
         ours = [n for n in names() if n.startswith(("plant", "controller", "iso_metrics"))]
         for n in want:
             assert ours.count(n) == 1, ours
-        assert "/clock" in _graph_view(node, "plant_renamed")["pub"]
-        assert "/actuator_command" in _graph_view(node, "controller_renamed")["pub"]
-        assert "/vehicle_state" in _graph_view(node, "iso_metrics_renamed")["sub"]
+        for name, kind, topic in (("plant_renamed", "pub", "/clock"), ("controller_renamed", "pub", "/actuator_command"),
+                                  ("iso_metrics_renamed", "sub", "/vehicle_state")):
+            _wait_for(lambda n=name, k=kind, t=topic: t in _graph_view(node, n)[k], 15.0, f"{name} {kind} {topic}")
     finally:
         for p in procs:
             assert p.stop(5.0) == 0

@@ -32,13 +32,16 @@ from ..core.errors import BagError
 from .reader import BagMessage, BagReader
 from .typesupport import import_message_type, playback_qos, qos_from_yaml
 
-__all__ = ["PlayOptions", "PlayReport", "Player", "CLOCK_TOPIC"]
+__all__ = ["PlayOptions", "PlayReport", "Player", "CLOCK_TOPIC", "MATCH_SETTLE"]
 
 CLOCK_TOPIC = "/clock"
 _NS = 1_000_000_000
 _SLICE = 0.05  # longest sleep between checks for a stop request (s)
 _PREFETCH = 20000  # messages read ahead of the playback position
 _END = object()
+#: the graph must show every subscriber matched for this long before playing (s): one participant
+#: announcement period of config/fastdds_discovery.xml, so that subscribers still being discovered count
+MATCH_SETTLE = 0.25
 
 
 def _prefetched(source: Iterator[BagMessage], stop: Callable[[], bool]) -> Iterator[BagMessage]:
@@ -100,6 +103,14 @@ class PlayOptions:
         wait_for_subscribers: Wait (at most ``wait_timeout``) until every
             publisher has this many subscribers before starting.
         wait_timeout: See ``wait_for_subscribers`` (s).
+        match_timeout: Before the first message, wait at most this long (s)
+            until every subscriber of a played topic that the ROS graph
+            shows has matched its publisher (a reliable, volatile publisher
+            never resends what it published before a subscriber matched, so
+            a ``ros2 topic echo`` started first would lose the first
+            messages), and the graph has stayed so for :data:`MATCH_SETTLE`
+            s (the discovery profile's announcement period: participants
+            still being discovered show up meanwhile).  0 = do not wait.
         ack_timeout: After the last message, wait at most this long (s) until
             reliable subscribers acknowledged everything, so that nothing is
             lost when the process exits (Fast DDS acknowledges on its writer
@@ -114,13 +125,14 @@ class PlayOptions:
     delay: float = 0.0
     wait_for_subscribers: int = 0
     wait_timeout: float = 10.0
+    match_timeout: float = 2.0
     ack_timeout: float = 5.0
 
     def check(self) -> None:
         """Raise ValueError naming the first bad option."""
         if not (math.isfinite(self.rate) and self.rate > 0):
             raise ValueError(f"rate must be finite and positive, got {self.rate!r}")
-        for name in ("start_offset", "clock_hz", "delay", "wait_timeout", "ack_timeout"):
+        for name in ("start_offset", "clock_hz", "delay", "wait_timeout", "match_timeout", "ack_timeout"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0):
                 raise ValueError(f"{name} must be finite and non-negative, got {v!r}")
@@ -239,6 +251,46 @@ class Player:
             time.sleep(0.01)
         return True
 
+    def unmatched(self) -> list[str]:
+        """Played topics with a subscriber in the ROS graph that has not matched the player's publisher yet."""
+        out = []
+        pubs = dict(self._pubs)
+        if self._clock_pub is not None:
+            pubs[CLOCK_TOPIC] = self._clock_pub
+        for topic, pub in pubs.items():
+            try:
+                if pub.get_subscription_count() < self.node.count_subscribers(topic):
+                    out.append(topic)
+            except Exception:  # noqa: BLE001 - context shut down meanwhile
+                return []
+        return out
+
+    def wait_matched(self, stop: Callable[[], bool]) -> list[str]:
+        """Wait (at most ``match_timeout`` s) until :meth:`unmatched` has been empty for :data:`MATCH_SETTLE` s.
+
+        Returns:
+            The topics still unmatched at the timeout (empty when all matched or stopped).
+        """
+        timeout = self.options.match_timeout
+        if timeout <= 0:
+            return []
+        t0 = time.monotonic()
+        end = t0 + timeout
+        clear_since: float | None = None
+        while not stop():
+            now = time.monotonic()
+            late = self.unmatched()
+            if late:
+                clear_since = None
+            elif clear_since is None:
+                clear_since = now
+            if clear_since is not None and now - clear_since >= min(MATCH_SETTLE, timeout):
+                return []
+            if now >= end:
+                return late
+            time.sleep(0.01)
+        return []
+
     def _messages(self) -> Iterator[BagMessage]:
         r = self.reader
         start = r.start_time + round(self.options.start_offset * _NS)
@@ -305,6 +357,10 @@ class Player:
             self.node.get_logger().warning(
                 f"not every topic has {self.options.wait_for_subscribers} subscriber(s) after "
                 f"{self.options.wait_timeout:g} s; playing anyway")
+        if (late := self.wait_matched(stop)):
+            self.node.get_logger().warning(
+                f"{', '.join(late)}: a subscriber shown in the graph has not matched within "
+                f"{self.options.match_timeout:g} s (incompatible QoS?); playing anyway")
         while not stop():
             if not self.play_once(stop) or not self.options.loop:
                 break

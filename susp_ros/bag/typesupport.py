@@ -8,6 +8,9 @@
   ``rosgraph_msgs/Clock.clock``) and a ``uint32 episode_id`` second field
   directly from the serialized CDR bytes, without deserializing the message:
   the recorder does this for every message it writes.
+* :func:`step_reader` reads ``(episode_id, step)`` of the lockstep messages
+  (header, ``uint32 episode_id``, ``uint64 step``) the same way, so that the
+  recorder notices a missing sample.
 * :func:`qos_to_yaml` / :func:`qos_from_yaml` write and read the
   ``offered_qos_profiles`` channel metadata in rosbag2's version 9 format.
 """
@@ -30,6 +33,8 @@ __all__ = [
     "type_name_of",
     "StampReader",
     "stamp_reader",
+    "StepReader",
+    "step_reader",
     "qos_to_yaml",
     "qos_from_yaml",
     "playback_qos",
@@ -38,6 +43,9 @@ __all__ = [
 
 #: (stamp in ns or None, episode id or None) of one serialized message
 StampReader = Callable[[bytes], tuple[int | None, int | None]]
+
+#: (episode id, step) of one serialized message, or None
+StepReader = Callable[[bytes], tuple[int, int] | None]
 
 #: RMW_DURATION_INFINITE as rosbag2 writes it
 INFINITE_DURATION = {"sec": 9223372036, "nsec": 854775807}
@@ -108,6 +116,34 @@ def stamp_reader(cls: type) -> StampReader:
             return stamp, episode
         except (struct.error, IndexError):
             return None, None
+
+    return read
+
+
+def step_reader(cls: type) -> StepReader | None:
+    """Function reading ``(episode_id, step)`` of serialized ``cls`` messages, or None for other types.
+
+    Applies to types whose first three fields are ``std_msgs/Header header``,
+    ``uint32 episode_id``, ``uint64 step`` (``/road_input``, ``/vehicle_state``,
+    ``/actuator_command``).  CDR (XCDR1, as rmw_fastrtps writes it) aligns
+    each primitive to its size, counted from the end of the 4-byte
+    encapsulation header.  Malformed bytes give None.
+    """
+    fields = list(cls.get_fields_and_field_types().items())  # type: ignore[attr-defined]
+    if len(fields) < 3 or fields[0][1] not in ("std_msgs/Header", "std_msgs/msg/Header") \
+            or fields[1] != ("episode_id", "uint32") or fields[2] != ("step", "uint64"):
+        return None
+
+    def read(data: bytes) -> tuple[int, int] | None:
+        try:
+            endian = "<" if data[1] & 1 else ">"
+            (n,) = struct.unpack_from(endian + "I", data, 12)  # frame_id length (with its NUL)
+            at = _align(12 + n, 4)
+            (episode,) = struct.unpack_from(endian + "I", data, 4 + at)
+            (step,) = struct.unpack_from(endian + "Q", data, 4 + _align(at + 4, 8))
+            return episode, step
+        except (struct.error, IndexError):
+            return None
 
     return read
 

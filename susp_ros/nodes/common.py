@@ -17,11 +17,20 @@ QoS
   node, a recorder, ``ros2 topic echo``) loses a sample nor does the writer
   block the loop.  ``ros2 topic echo`` and a recorder subscribe with matching
   (reliable or best-effort) QoS.
-* ``/clock``: reliable, keep-last 10 (rclpy's time source subscribes best-effort,
-  which matches a reliable publisher).
-* ``/episode_result``: reliable, transient-local, keep-last 10, so a client
-  that subscribes after the episode still gets the result.
-* ``/iso_metrics/progress``: reliable, keep-last 10.
+* ``/clock`` (``clock_qos``): reliable, volatile, keep-last ``qos_depth`` like the
+  lockstep topics, so that a slow recorder gets every clock sample of an
+  episode (a keep-last 10 writer dropped 30 to 935 of 1001 under load);
+  rclpy's time source subscribes best-effort, which matches a reliable
+  publisher.
+* ``/episode_result`` (``result_qos``): reliable, transient-local, keep-last 1,
+  so a client that subscribes after the episode gets the *latest* result
+  (``ros2 topic echo /episode_result --once``; a deeper history replays the
+  oldest first).  Every reader outside the graph acknowledged each result
+  before the next episode starts (:func:`flush`), so nobody misses one.
+* ``/iso_metrics/progress`` (``small_qos``): reliable, volatile, keep-last 10000
+  (``progress_period`` can be as short as 1 ms; a slow recorder loses none).
+  A deep keep-last history costs memory only as samples are kept, and a
+  reliable keep-last writer never waits for a slow reader.
 * ``/optimizer/progress``: reliable, transient-local, keep-last 1000 (a late client sees the whole run).
 """
 from __future__ import annotations
@@ -46,7 +55,8 @@ from ..rosenv import discovery_defaults
 
 __all__ = [
     "TOPIC_CLOCK", "TOPIC_ROAD", "TOPIC_STATE", "TOPIC_COMMAND", "TOPIC_PROGRESS", "TOPIC_RESULT",
-    "TOPIC_OPT_PROGRESS", "ParamSpec", "SuspNode", "lockstep_qos", "result_qos", "small_qos", "progress_qos",
+    "TOPIC_OPT_PROGRESS", "ParamSpec", "SuspNode", "lockstep_qos", "result_qos", "small_qos", "clock_qos",
+    "progress_qos",
     "VEHICLE_SPECS", "DESIGN_SPECS", "LQR_SPECS", "run_node", "EPISODE_ACTION", "reset_service_name", "IoLane",
     "unmatched", "wait_matched", "flush", "FLUSH_SPEC",
 ]
@@ -73,9 +83,14 @@ def lockstep_qos(depth: int = 10000) -> QoSProfile:
 
 
 def result_qos() -> QoSProfile:
-    """Reliable transient-local keep-last(10): late subscribers still get the last results."""
-    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
+    """Reliable transient-local keep-last(1): a late subscriber gets the latest result (only)."""
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+def clock_qos(depth: int = 10000) -> QoSProfile:
+    """QoS of the ``/clock`` publisher: as :func:`lockstep_qos`, lossless for a 10 s episode at 1 kHz."""
+    return lockstep_qos(depth)
 
 
 def progress_qos() -> QoSProfile:
@@ -85,8 +100,8 @@ def progress_qos() -> QoSProfile:
 
 
 def small_qos() -> QoSProfile:
-    """Reliable keep-last(10) volatile."""
-    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE)
+    """Reliable keep-last(10000) volatile: topics of an episode that a slow recorder must not lose."""
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10000, reliability=ReliabilityPolicy.RELIABLE)
 
 
 @dataclass(frozen=True)

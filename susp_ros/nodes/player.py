@@ -17,6 +17,8 @@ topics : string[]       only these topics (default: all)
 delay : double          wait this long before playing [s]
 wait_for_subscribers : int  wait until every topic has this many subscribers (at most wait_timeout)
 wait_timeout : double   [s], default 10
+match_timeout : double  before the first message, wait at most this long until every subscriber the graph
+                        shows has matched (a topic echo started first gets every message) [s], default 2
 ack_timeout : double    after the last message wait up to this long for acknowledgements [s], default 5
 """
 from __future__ import annotations
@@ -53,6 +55,8 @@ SPECS: list[ParamSpec] = [
     ParamSpec("wait_for_subscribers", 0, "subscribers every topic needs before playing starts [-]", 0, 1000,
               read_only=True),
     ParamSpec("wait_timeout", 10.0, "longest wait for those subscribers [s]", 0.0, 3600.0, read_only=True),
+    ParamSpec("match_timeout", 2.0, "before the first message, longest wait until every subscriber shown in the "
+              "ROS graph has matched this player's publishers (0 = do not wait) [s]", 0.0, 3600.0, read_only=True),
     ParamSpec("ack_timeout", 5.0, "after the last message, longest wait for reliable subscribers to acknowledge "
               "everything (0 = exit at once) [s]", 0.0, 3600.0, read_only=True),
 ]
@@ -79,7 +83,8 @@ class PlayerNode(SuspNode):
             rate=float(p["rate"]), loop=bool(p["loop"]), start_offset=float(p["start_offset"]),
             clock_hz=float(p["clock"]), topics=self._topics_parameter(),
             delay=float(p["delay"]), wait_for_subscribers=int(p["wait_for_subscribers"]),
-            wait_timeout=float(p["wait_timeout"]), ack_timeout=float(p["ack_timeout"]))
+            wait_timeout=float(p["wait_timeout"]), match_timeout=float(p["match_timeout"]),
+            ack_timeout=float(p["ack_timeout"]))
         try:
             self.player = Player(self, path, self.options)
         except ValueError as exc:

@@ -11,6 +11,18 @@ arrives its design, metrics and objective are stored in the bag as the
 completely (summary and index); after SIGKILL ``susp bag recover`` gets back
 every complete chunk.
 
+Closing bags is timed in wall (steady) time whatever the node's clock, so a
+recorder started with ``use_sim_time:=true`` (as the launch file starts it)
+closes the last episode's bag although ``/clock`` stops with the episode.
+
+Lost messages are reported as warnings: a gap in the ``step`` sequence of an
+episode's lockstep topic (``/road_input``, ``/vehicle_state``,
+``/actuator_command``), and every sample DDS reports lost on any topic (the
+subscriptions' ``message_lost`` event).  The episode topics are published with
+deep keep-last histories (nodes/common.py) and the graph's nodes wait at an
+episode's end until the recorder acknowledged their messages, so under load
+the recorder falls behind but loses nothing.
+
 Run it with ``ros2 run susp_ros recorder --ros-args -p output_dir:=bags``
 (or ``.venv/lib/susp_ros/recorder ...`` / ``susp bag record`` here).
 
@@ -37,13 +49,15 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from rclpy.clock import Clock, ClockType
+from rclpy.event_handler import QoSMessageLostInfo, SubscriptionEventCallbacks
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 
 from ..bag.definitions import normalize_type_name, type_hash
 from ..bag.episodes import ChannelSpec, EpisodeBags, SingleBag
 from ..bag.trial import trial_from_result
-from ..bag.typesupport import StampReader, import_message_type, qos_to_yaml, stamp_reader
+from ..bag.typesupport import StampReader, StepReader, import_message_type, qos_to_yaml, stamp_reader, step_reader
 from ..bag.writer import COMPRESSIONS, DEFAULT_CHUNK_SIZE
 from ..core.errors import BagError, ConfigError
 from .common import ParamSpec, SuspNode, run_node
@@ -128,13 +142,39 @@ def parse_topic_entry(entry: str) -> tuple[str, str | None]:
 
 
 class _Topic:
-    __slots__ = ("name", "type_name", "cls", "read")
+    __slots__ = ("name", "type_name", "cls", "read", "step", "episode", "last_step", "stride", "lost")
 
-    def __init__(self, name: str, type_name: str, cls: type, read: StampReader) -> None:
+    def __init__(self, name: str, type_name: str, cls: type, read: StampReader, step: StepReader | None) -> None:
         self.name = name
         self.type_name = type_name
         self.cls = cls
         self.read = read
+        self.step = step
+        self.episode: int | None = None
+        self.last_step = -1
+        self.stride = 0  # smallest step increment seen in this episode (a 100 Hz controller: 10)
+        self.lost = 0  # messages found missing (step gaps and DDS message_lost events)
+
+    def gap(self, data: bytes) -> tuple[int, int, int] | None:
+        """``(episode, missing, step)`` when this message's step skips samples of its episode, else None."""
+        if self.step is None:
+            return None
+        es = self.step(data)
+        if es is None:
+            return None
+        episode, step = es
+        if episode != self.episode:
+            self.episode, self.last_step, self.stride = episode, step, 0
+            return None
+        diff = step - self.last_step
+        if diff <= 0:
+            return None  # a repeat, or an old sample: no gap
+        self.last_step = step
+        if not self.stride or diff < self.stride:
+            self.stride = diff
+            return None
+        missing = diff // self.stride - 1
+        return (episode, missing, step) if missing > 0 else None
 
 
 class RecorderNode(SuspNode):
@@ -151,15 +191,18 @@ class RecorderNode(SuspNode):
         self._subs: list[Any] = []
         self._last_stamp = 0
         self.received = 0
+        self._steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._lost_reported = False
         self._sink = self._make_sink(p, [n for n, _ in entries])
         for name, typ in entries:
             if typ is None:
                 self._wanted.add(name)
             else:
                 self._subscribe(name, typ)
+        # wall-clock timers: with use_sim_time, ROS-time timers stop with /clock at an episode's end
         if self._wanted:
-            self.create_timer(0.25, self._discover_callback)
-        self.create_timer(0.1, self._poll_callback)
+            self.create_timer(0.25, self._discover_callback, clock=self._steady)
+        self.create_timer(0.1, self._poll_callback, clock=self._steady)
         self.get_logger().info(f"recording {len(entries)} topic(s): {', '.join(n for n, _ in entries)}")
 
     # -- set-up ------------------------------------------------------------
@@ -179,7 +222,7 @@ class RecorderNode(SuspNode):
             cls = import_message_type(type_name)
         except BagError as exc:
             raise ConfigError(f"cannot record {topic}: {exc}") from None
-        self._topics[topic] = _Topic(topic, type_name, cls, stamp_reader(cls))
+        self._topics[topic] = _Topic(topic, type_name, cls, stamp_reader(cls), step_reader(cls))
         self._wanted.discard(topic)
 
         holder: list[Any] = []
@@ -188,8 +231,26 @@ class RecorderNode(SuspNode):
             self._message_callback(topic, data)
             self._drain(holder[0], cls, topic)
 
-        holder.append(self.create_subscription(cls, topic, callback, subscription_qos(topic, offered), raw=True))
-        self._subs.append(holder[0])
+        def lost_callback(info: QoSMessageLostInfo, topic: str = topic) -> None:
+            self._lost(topic, int(info.total_count_change), "reported lost by DDS")
+
+        events = SubscriptionEventCallbacks(message_lost=lost_callback)
+        try:
+            sub = self.create_subscription(cls, topic, callback, subscription_qos(topic, offered), raw=True,
+                                           event_callbacks=events)
+        except Exception as exc:  # noqa: BLE001 - an rmw without the message_lost event
+            self.get_logger().warning(f"{topic}: cannot watch for lost messages ({exc}); step gaps still warn")
+            sub = self.create_subscription(cls, topic, callback, subscription_qos(topic, offered), raw=True)
+        holder.append(sub)
+        self._subs.append(sub)
+
+    def _lost(self, topic: str, n: int, how: str) -> None:
+        if n <= 0:
+            return
+        t = self._topics[topic]
+        t.lost += n
+        self.warn_throttled(f"lost {topic}", f"{topic}: {n} message(s) {how}; {t.lost} lost on this topic so "
+                            "far: its bag is incomplete", period=1.0)
 
     def _drain(self, sub: Any, cls: type, topic: str) -> None:
         """Take the messages already queued on ``sub`` (up to :data:`DRAIN_MAX`) in this callback.
@@ -233,6 +294,8 @@ class RecorderNode(SuspNode):
     def _message_callback(self, topic: str, data: bytes) -> None:
         self.received += 1
         t = self._topics[topic]
+        if t.step is not None and (g := t.gap(data)) is not None:
+            self._lost(topic, g[1], f"of episode {g[0]} missing before step {g[2]}")
         stamp, episode = t.read(data)
         if stamp is None:
             stamp = self._last_stamp
@@ -278,9 +341,17 @@ class RecorderNode(SuspNode):
         sink.poll(time.monotonic())
 
     # -- shutdown ------------------------------------------------------------
+    def lost_counts(self) -> dict[str, int]:
+        """Messages found missing per topic (step gaps and DDS message_lost events)."""
+        return {n: t.lost for n, t in self._topics.items() if t.lost}
+
     def close_bags(self) -> None:
         """Complete every open bag (idempotent)."""
         self._sink.close_all()
+        if (lost := self.lost_counts()) and not self._lost_reported:
+            self._lost_reported = True
+            self.get_logger().warning("messages lost while recording: "
+                                      + ", ".join(f"{t} {n}" for t, n in lost.items()))
 
     def destroy_node(self) -> None:
         """Close the bags, then destroy the node."""

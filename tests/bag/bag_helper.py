@@ -3,11 +3,12 @@
 Run as ``python tests/bag/bag_helper.py MODE ...`` in an environment from
 ``susp_ros.rosenv.ros_env()``.  Modes:
 
-``mixed OUT --count N [--episode E] [--rate HZ] [--no-result]``
+``mixed OUT --count N [--episode E] [--rate HZ] [--no-result] [--skip K1,K2]``
     Publishes N messages on each of /clock, /road_input, /vehicle_state
     (episode E) and /chatter (std_msgs/String, no stamp), then the
     /episode_result of episode E; writes what it published (topic, type,
-    serialized hex, in publish order) to OUT as JSON.
+    serialized hex, in publish order) to OUT as JSON.  ``--skip`` leaves
+    step k out of /vehicle_state (a gap the recorder must warn about).
 ``episode OUT --duration S --fs HZ --design NAME``
     Simulates one passive episode with the core and publishes its
     VehicleState messages (from ``time_histories``) and an EpisodeResult
@@ -111,13 +112,17 @@ def mixed(args: argparse.Namespace) -> None:
     res_pub = node.create_publisher(EpisodeResult, "/episode_result", RESULT)
     _wait_matched(node, [*pubs.values(), res_pub])
     out: list[tuple[str, str, str]] = []
+    skip = {int(x) for x in args.skip.split(",") if x}
     period = 1.0 / args.rate if args.rate > 0 else 0.0
     t0 = time.monotonic()
     for k in range(args.count):
         for topic, msg in mixed_messages(k, args.episode):
+            if topic == "/vehicle_state" and k in skip:
+                continue
             data = serialize_message(msg)
             pubs[topic].publish(data)
-            out.append((topic, MIXED_TYPES[topic], data.hex()))
+            if not args.no_out:
+                out.append((topic, MIXED_TYPES[topic], data.hex()))
         if period:
             while time.monotonic() < t0 + (k + 1) * period:
                 time.sleep(0.0002)
@@ -202,6 +207,8 @@ def main() -> None:
     m.add_argument("--episode", type=int, default=7)
     m.add_argument("--rate", type=float, default=0.0, help="messages per second per topic (0: full speed)")
     m.add_argument("--no-result", action="store_true", help="do not publish the episode result")
+    m.add_argument("--no-out", action="store_true", help="do not keep what was published (long streams)")
+    m.add_argument("--skip", default="", help="comma-separated steps left out of /vehicle_state")
     e = sub.add_parser("episode")
     e.add_argument("out")
     e.add_argument("--duration", type=float, default=3.0)

@@ -95,6 +95,9 @@ class _FakeNode:
         import logging
         return logging.getLogger("fake")
 
+    def count_subscribers(self, topic: str) -> int:
+        return 1  # every _FakePub has its one subscriber matched
+
 
 def _play(path: Path, **opts: Any) -> tuple[Player, list[tuple[str, float, Any]]]:
     node = _FakeNode()
@@ -185,6 +188,33 @@ def test_player_process_delivers_everything_in_time(tmp_path: Path, env: dict[st
     sent = _timing([s for _, _, _, s in arr], times, rate)
     print(f"playback timing error at rate {rate}: reception {timing}, publication {sent}")
     assert timing["median"] < 0.005 and timing["p75"] < 0.020 and timing["max"] < 0.250, timing
+
+
+def test_player_waits_until_discovered_subscribers_matched(tmp_path: Path, env: dict[str, str]) -> None:
+    """Finding 12 of issue 9: an echo-like subscriber running before ``susp bag play`` gets every message.
+
+    No ``--wait-for-subscribers``: the player itself waits (``match_timeout``) until the subscribers the
+    graph shows have matched its publishers.  Three plays in a row, each a fresh player process that
+    must discover the running subscriber; rate 2 as in the finding.
+    """
+    bag = tmp_path / "b.mcap"
+    rows = [r for r in make_bag(bag, n=60) if r[0] == "/vehicle_state"]
+    plays = 3
+    out = tmp_path / "arrivals.json"
+    lst = spawn_helper(env, "listen", str(out), "--topics", "/vehicle_state:susp_interfaces/msg/VehicleState",
+                       "--count", str(plays * len(rows)), "--timeout", "90", log=tmp_path / "listen.log")
+    try:
+        wait_until(lambda: Path(str(out) + ".ready").exists(), 15, "the listener")
+        time.sleep(1.0)  # the subscriber has been running a while, as an echo would
+        for i in range(plays):
+            p = susp(env, "bag", "play", str(bag), "--rate", "2", "--topics", "/vehicle_state", timeout=60)
+            assert p.returncode == 0, (i, p.stderr)
+        assert lst.wait(timeout=30) == 0, (tmp_path / "listen.log").read_text()
+    finally:
+        lst.kill()
+    got = [d for _, d, _, _ in _arrivals(out)]
+    assert len(got) == plays * len(rows), (len(got), plays * len(rows))
+    assert got == [wire(d) for _, _, d in rows] * plays  # every message of every play, in order
 
 
 def test_susp_bag_play_rosbag2_layout_directory(tmp_path: Path, env: dict[str, str]) -> None:

@@ -166,3 +166,40 @@ def test_recorder_args() -> None:
     assert args[:3] == ["--ros-args", "-p", "output_dir:=out"]
     assert "topics:=['/a','/b:std_msgs/msg/String']" in args and "close_delay:=0.5" in args
     assert "trial_params:='{\"vehicle.m\": 1200.0}'" in args
+
+
+@pytest.mark.parametrize("frame", ["", "a", "base_link", "base_link_", "x" * 13])
+def test_step_reader_reads_episode_and_step(frame: str) -> None:
+    """(episode_id, step) straight from CDR, against rclpy's serializer, whatever the padding before them."""
+    from susp_interfaces.msg import ActuatorCommand, RoadInput
+
+    from susp_ros.bag.typesupport import step_reader
+
+    for cls in (VehicleState, RoadInput, ActuatorCommand):
+        read = step_reader(cls)
+        assert read is not None, cls
+        for episode, step in ((0, 0), (7, 1), (4_000_000_000, 2**40 + 3)):
+            m = cls(episode_id=episode, step=step)
+            m.header.frame_id = frame
+            assert read(serialize_message(m)) == (episode, step)
+        assert read(b"\x00\x01") is None  # malformed: None, no exception
+    assert step_reader(Clock) is None and step_reader(EpisodeResult) is None and step_reader(String) is None
+
+
+def test_recorder_gap_detection_counts_missing_steps() -> None:
+    """Gaps in an episode's steps, also for a topic published every 10th step (a 100 Hz controller)."""
+    from susp_ros.bag.typesupport import stamp_reader, step_reader
+    from susp_ros.nodes.recorder import _Topic
+
+    t = _Topic("/vehicle_state", "susp_interfaces/msg/VehicleState", VehicleState, stamp_reader(VehicleState),
+               step_reader(VehicleState))
+
+    def gap(episode: int, step: int) -> tuple[int, int, int] | None:
+        return t.gap(serialize_message(VehicleState(episode_id=episode, step=step)))
+
+    assert [gap(1, k) for k in (0, 1, 2, 3)] == [None] * 4
+    assert gap(1, 7) == (1, 3, 7)  # 4, 5, 6 missing
+    assert gap(1, 7) is None and gap(1, 5) is None  # a repeat or an old sample is no gap
+    assert gap(2, 0) is None and gap(2, 1) is None  # a new episode starts its own sequence
+    assert [gap(3, k) for k in (0, 10, 20)] == [None] * 3
+    assert gap(3, 50) == (3, 2, 50)  # stride 10: 30 and 40 missing

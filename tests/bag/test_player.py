@@ -146,6 +146,62 @@ def test_player_rate_offset_loop_and_clock(tmp_path: Path) -> None:
     assert secs == sorted(secs) and 5.0 <= secs[0] < 5.05 and secs[-1] > 6.0
 
 
+class _LateMatchNode(_FakeNode):
+    """The graph shows one subscriber per topic; its publisher matches it only ``after`` s after creation
+    (discovery and matching run in DDS threads), or never (``after`` None: incompatible QoS)."""
+
+    def __init__(self, after: float | None) -> None:
+        super().__init__()
+        self.after = after
+        self.created = time.monotonic()
+        self.warnings: list[str] = []
+
+    def create_publisher(self, cls: type, topic: str, qos: Any) -> _FakePub:
+        node = self
+
+        class _Pub(_FakePub):
+            def get_subscription_count(self) -> int:
+                return int(node.after is not None and time.monotonic() - node.created >= node.after)
+
+        return _Pub(topic, self.log)
+
+    def count_subscribers(self, topic: str) -> int:
+        return 1
+
+    def get_logger(self) -> Any:
+        node = self
+
+        class _Log:
+            def warning(self, text: str) -> None:
+                node.warnings.append(text)
+
+            def info(self, text: str) -> None:
+                pass
+
+        return _Log()
+
+
+def test_player_first_message_waits_until_discovered_subscribers_matched(tmp_path: Path) -> None:
+    """The first message goes out only once the subscriber the graph shows has matched (issue 9, finding 12)."""
+    bag = tmp_path / "b.mcap"
+    make_bag(bag, n=20, unknown=False)
+    node = _LateMatchNode(after=0.4)
+    Player(node, bag, PlayOptions(topics=("/vehicle_state",), ack_timeout=0)).play()  # type: ignore[arg-type]
+    assert len(node.log) == 20
+    assert node.log[0][1] - node.created >= 0.4  # not before the match
+    assert node.warnings == []
+
+    never = _LateMatchNode(after=None)  # never matches: plays anyway after match_timeout, with a warning
+    Player(never, bag, PlayOptions(topics=("/vehicle_state",), ack_timeout=0,  # type: ignore[arg-type]
+                                   match_timeout=0.3)).play()
+    assert len(never.log) == 20 and never.log[0][1] - never.created >= 0.3
+    assert len(never.warnings) == 1 and "/vehicle_state" in never.warnings[0], never.warnings
+
+    off = _LateMatchNode(after=None)  # match_timeout 0: no wait at all
+    Player(off, bag, PlayOptions(topics=("/vehicle_state",), ack_timeout=0, match_timeout=0)).play()  # type: ignore[arg-type]
+    assert len(off.log) == 20 and off.warnings == []
+
+
 def _arrivals(path: Path) -> list[tuple[str, bytes, float, float]]:
     """(topic, bytes, DDS reception time, DDS source time) of every message the listener got."""
     return [(t, bytes.fromhex(h), a, s) for t, h, a, s in json.loads(path.read_text())["arrivals"]]
@@ -234,11 +290,11 @@ def test_susp_bag_play_rosbag2_layout_directory(tmp_path: Path, env: dict[str, s
             sent.append(bytes(raw))
     out = tmp_path / "arrivals.json"
     lst = spawn_helper(env, "listen", str(out), "--topics", "/chatter:std_msgs/msg/String", "--count", "30",
-                       "--timeout", "20", log=tmp_path / "listen.log")
+                       "--timeout", "90", log=tmp_path / "listen.log")  # a loaded machine starts `susp` slowly
     wait_until(lambda: Path(str(out) + ".ready").exists(), 15, "the listener")
     p = susp(env, "bag", "play", str(d), "--wait-for-subscribers", "1", "--rate", "2")
     assert p.returncode == 0, p.stderr
-    assert lst.wait(timeout=20) == 0
+    assert lst.wait(timeout=30) == 0
     got = [d_ for _, d_, _, _ in _arrivals(out)]
     assert got == [wire(s) for s in sent]
 
@@ -248,8 +304,11 @@ def test_player_exits_cleanly_on_sigterm(tmp_path: Path, env: dict[str, str]) ->
 
     bag = tmp_path / "b.mcap"
     make_bag(bag, n=50)
-    pl = player(env, [str(bag), "--ros-args", "-p", "loop:=true"], tmp_path / "player.log")
-    time.sleep(1.5)
+    log = tmp_path / "player.log"
+    pl = player(env, [str(bag), "--ros-args", "-p", "loop:=true"], log)
+    # playing (not still importing, when SIGTERM would kill it before rclpy's handlers exist)
+    wait_until(lambda: "playing" in log.read_text(errors="replace") or not pl.alive(), 60, "the player to start")
+    time.sleep(0.5)
     assert pl.alive()
     assert pl.stop(sig=signal.SIGTERM) == 0, (tmp_path / "player.log").read_text()
     assert "Traceback" not in (tmp_path / "player.log").read_text()

@@ -134,6 +134,7 @@ def run(count: int, rate: float, compression: str) -> dict[str, object]:
         "bag_bytes": size,
         "compression": compression,
         "recorder_exit_code": rc,
+        "recorder_warnings": [ln for ln in log.splitlines() if "[WARN]" in ln][:8],
     }
 
 

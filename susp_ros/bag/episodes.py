@@ -9,8 +9,10 @@ One bag per episode (:class:`EpisodeBags`)
     if that exists) is opened by the first message carrying a new episode id.
     The episode's ``/episode_result`` writes the trial record
     (:data:`~susp_ros.bag.reader.TRIAL_METADATA`) into the bag and closes it
-    ``close_delay`` seconds later, so that messages of other topics still in
-    flight (DDS does not order topics against each other) land in it too.
+    once ``close_delay`` seconds have passed since the result *and* since the
+    bag's last message, so that messages of other topics still in flight (DDS
+    does not order topics against each other; a recorder that fell behind
+    under load receives the end of the episode after its result) land in it too.
     A bag that received nothing for ``idle_close`` seconds (an episode that
     ended without a result) is closed as it is.
     Messages without an episode id (``/clock``) go to the newest open bag;
@@ -220,9 +222,14 @@ class EpisodeBags:
         for eid in [e for e, b in self._bags.items() if self._due(b, now)]:
             self._close(eid)
 
+    def due(self, now: float) -> bool:
+        """Whether :meth:`poll` at ``now`` would close a bag."""
+        return any(self._due(b, now) for b in self._bags.values())
+
     def _due(self, bag: _Bag, now: float) -> bool:
         if bag.close_at is not None:
-            return bag.close_at <= now
+            # and nothing for it for close_delay: a recorder behind under load is still receiving the episode
+            return bag.close_at <= now and now - bag.last_wall >= self.close_delay
         return self.idle_close > 0 and bag.last_wall > 0 and now - bag.last_wall > self.idle_close
 
     def _close(self, episode_id: int) -> None:

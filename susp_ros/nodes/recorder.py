@@ -188,7 +188,7 @@ class RecorderNode(SuspNode):
             raise ConfigError("parameter 'topics' is empty: nothing to record")
         self._topics: dict[str, _Topic] = {}
         self._wanted: set[str] = set()
-        self._subs: list[Any] = []
+        self._subs: list[tuple[Any, type, str]] = []  # (subscription, message class, topic)
         self._last_stamp = 0
         self.received = 0
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
@@ -242,7 +242,7 @@ class RecorderNode(SuspNode):
             self.get_logger().warning(f"{topic}: cannot watch for lost messages ({exc}); step gaps still warn")
             sub = self.create_subscription(cls, topic, callback, subscription_qos(topic, offered), raw=True)
         holder.append(sub)
-        self._subs.append(sub)
+        self._subs.append((sub, cls, topic))
 
     def _lost(self, topic: str, n: int, how: str) -> None:
         if n <= 0:
@@ -252,22 +252,38 @@ class RecorderNode(SuspNode):
         self.warn_throttled(f"lost {topic}", f"{topic}: {n} message(s) {how}; {t.lost} lost on this topic so "
                             "far: its bag is incomplete", period=1.0)
 
-    def _drain(self, sub: Any, cls: type, topic: str) -> None:
-        """Take the messages already queued on ``sub`` (up to :data:`DRAIN_MAX`) in this callback.
+    def _drain(self, sub: Any, cls: type, topic: str, limit: int = DRAIN_MAX) -> int:
+        """Take the messages already queued on ``sub`` (up to ``limit``) in this callback; how many.
 
         rclpy's executor takes one message per wake-up and rebuilds its wait
         set each time, which caps a Python subscriber near 5000 messages/s;
         draining the queue here records 80000+ messages/s (bench/bench_recorder.py).
         """
-        for _ in range(DRAIN_MAX):
+        for n in range(limit):
             try:
                 with sub.handle:
                     taken = sub.handle.take_message(cls, True)
             except Exception:  # noqa: BLE001 - subscription destroyed at shutdown
-                return
+                return n
             if taken is None:
-                return
+                return n
             self._message_callback(topic, taken[0])
+        return limit
+
+    def drain_all(self, timeout: float = 5.0) -> int:
+        """Record every message queued on any subscription (at most ``timeout`` wall seconds); how many.
+
+        Called before a bag closes (and at shutdown): a recorder that fell
+        behind under load still has the end of the episode queued in its
+        readers when the episode's result arrives, and the bag must hold it.
+        """
+        end = time.monotonic() + timeout
+        total = 0
+        while True:
+            n = sum(self._drain(sub, cls, topic) for sub, cls, topic in self._subs)
+            total += n
+            if n == 0 or time.monotonic() > end:
+                return total
 
     def _discover_callback(self) -> None:
         """Subscribe to wanted topics of unknown type once a publisher shows their type."""
@@ -338,6 +354,8 @@ class RecorderNode(SuspNode):
             if sink.late:
                 self.warn_throttled("late", f"{sink.late} message(s) arrived after their episode's bag closed "
                                     "and were dropped; raise close_delay")
+            if sink.due(time.monotonic()):
+                self.drain_all()  # what is still queued belongs in the bags about to close
         sink.poll(time.monotonic())
 
     # -- shutdown ------------------------------------------------------------
@@ -346,7 +364,12 @@ class RecorderNode(SuspNode):
         return {n: t.lost for n, t in self._topics.items() if t.lost}
 
     def close_bags(self) -> None:
-        """Complete every open bag (idempotent)."""
+        """Record what is still queued (up to 2 s), then complete every open bag (idempotent)."""
+        if self._sink.open_paths():
+            try:
+                self.drain_all(timeout=2.0)
+            except Exception:  # noqa: BLE001 - shutting down: close the bags whatever happens
+                pass
         self._sink.close_all()
         if (lost := self.lost_counts()) and not self._lost_reported:
             self._lost_reported = True

@@ -100,12 +100,18 @@ def test_episode_bags_routing(tmp_path: Path) -> None:
     bags.write("/clock", b"c1", 1, None)
     assert bags.wants_result(1) and not bags.wants_result(99)  # a stale result is ignored
     bags.write("/episode_result", serialize_message(EpisodeResult(episode_id=1)), 2, 1)
-    bags.finish(1, {"episode_id": "1"}, now=10.0)
+    import time
+    t = time.monotonic()  # the bags' clock (their last-message times are taken from it)
+    bags.finish(1, {"episode_id": "1"}, now=t)
     bags.write("/vehicle_state", state, 3, 2)  # episode 2 starts while 1 is finishing
     bags.write("/vehicle_state", state, 2, 1)  # a late message of episode 1 still lands in its bag
-    bags.poll(10.4)
+    bags.poll(t + 0.4)
     assert [p.name for p in bags.open_paths()] == ["episode_1.mcap", "episode_2.mcap"]
-    bags.poll(10.6)
+    assert not bags.due(t + 0.4) and bags.due(t + 60)
+    bags._bags[1].last_wall = t + 0.3  # a message of episode 1 0.3 s after its result: a recorder behind
+    bags.poll(t + 0.6)  # close_delay after the result, not yet after its last message
+    assert [p.name for p in bags.open_paths()] == ["episode_1.mcap", "episode_2.mcap"]
+    bags.poll(t + 0.81)
     assert [p.name for p in bags.open_paths()] == ["episode_2.mcap"]
     bags.write("/vehicle_state", state, 4, 1)  # after close: dropped and counted
     assert bags.late == 1
@@ -123,7 +129,6 @@ def test_episode_bags_routing(tmp_path: Path) -> None:
     assert any("closed" in x for x in lines)
     idle = EpisodeBags(tmp_path / "idle", _lookup, idle_close=5.0)
     idle.write("/vehicle_state", state, 1, 3)  # an episode that never gets its result
-    import time
     idle.poll(time.monotonic() + 1.0)
     assert len(idle.open_paths()) == 1
     idle.poll(time.monotonic() + 6.0)

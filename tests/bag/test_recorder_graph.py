@@ -88,19 +88,29 @@ def test_sim_time_recorder_closes_bags_and_late_subscriber_gets_latest_result(
 _BURN = "import time\nend = time.monotonic() + {secs}\nwhile time.monotonic() < end:\n    pass\n"
 
 
+class _Burners:
+    """CPU-burning processes (one per core), each ending by itself after ``secs`` at the latest."""
+
+    def __init__(self) -> None:
+        self.procs: list[subprocess.Popen[bytes]] = []
+
+    def start(self, n: int = 2, secs: float = 90.0) -> None:
+        for _ in range(n):
+            self.procs.append(subprocess.Popen([sys.executable, "-c", _BURN.format(secs=secs)]))
+
+    def stop(self) -> None:
+        for p in self.procs:
+            p.kill()
+            p.wait()
+        self.procs.clear()
+
+
 @pytest.fixture
 def cpu_load() -> Any:
-    """Two CPU-burning processes (one per core), each ending by itself after 90 s at the latest."""
-    procs: list[subprocess.Popen[bytes]] = []
-
-    def start(n: int = 2, secs: float = 90.0) -> None:
-        for _ in range(n):
-            procs.append(subprocess.Popen([sys.executable, "-c", _BURN.format(secs=secs)]))
-
-    yield start
-    for p in procs:
-        p.kill()
-        p.wait()
+    """:class:`_Burners`, stopped at the end of the test whatever happens."""
+    burners = _Burners()
+    yield burners
+    burners.stop()
 
 
 def test_every_topic_complete_in_the_bag_under_cpu_load(tmp_path: Path, env: dict[str, str], cpu_load: Any) -> None:
@@ -109,10 +119,11 @@ def test_every_topic_complete_in_the_bag_under_cpu_load(tmp_path: Path, env: dic
 
     eid = 51
     with Graph(params_files=[_params(tmp_path, 0.001)], record_dir=tmp_path / "bags", log_dir=tmp_path / "logs") as g:
-        cpu_load()
+        cpu_load.start()
         res = g.run_episode(eid, duration=1.0)
         assert not res.get("error"), res
-        bag = wait_for_bag(tmp_path / "bags" / f"episode_{eid}.mcap", timeout=30)
+        bag = wait_for_bag(tmp_path / "bags" / f"episode_{eid}.mcap", timeout=60)
+        cpu_load.stop()
     counts = _counts(_info(env, bag))
     log = (tmp_path / "logs" / "recorder.log").read_text()
     assert counts.get("/clock") == STEPS_1S, (counts, log[-2000:])

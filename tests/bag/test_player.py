@@ -198,7 +198,8 @@ def test_player_first_message_waits_until_discovered_subscribers_matched(tmp_pat
     assert len(never.warnings) == 1 and "/vehicle_state" in never.warnings[0], never.warnings
 
     off = _LateMatchNode(after=None)  # match_timeout 0: no wait at all
-    Player(off, bag, PlayOptions(topics=("/vehicle_state",), ack_timeout=0, match_timeout=0)).play()  # type: ignore[arg-type]
+    opts = PlayOptions(topics=("/vehicle_state",), ack_timeout=0, match_timeout=0)
+    Player(off, bag, opts).play()  # type: ignore[arg-type]
     assert len(off.log) == 20 and off.warnings == []
 
 

@@ -51,12 +51,12 @@ from .common import (
     Lane,
     ParamSpec,
     SuspNode,
+    clock_qos,
     flush,
     lockstep_qos,
     reset_service_name,
     result_qos,
     run_node,
-    small_qos,
     unmatched,
 )
 from .convert import design_to_msg, failed_result, fill_state, stamp, vehicle_to_msg
@@ -125,7 +125,7 @@ class PlantNode(SuspNode):
         depth = int(self.get_parameter("qos_depth").value)
         self.lane = Lane(self)
         self._lock = self.lane.lock
-        self._pub_clock = self.create_publisher(ClockMsg, TOPIC_CLOCK, small_qos())
+        self._pub_clock = self.create_publisher(ClockMsg, TOPIC_CLOCK, clock_qos(depth))
         self._pub_state = self.create_publisher(VehicleState, TOPIC_STATE, lockstep_qos(depth))
         self.lane.subscribe(RoadInput, TOPIC_ROAD, self.road_callback, lockstep_qos(depth))
         self.lane.subscribe(ActuatorCommand, TOPIC_COMMAND, self.command_callback, lockstep_qos(depth))

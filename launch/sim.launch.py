@@ -22,19 +22,18 @@ from launch_ros.substitutions import FindPackageShare
 NODES = ("road_profile", "plant", "controller", "iso_metrics")
 
 
-def _config(name):
-    return PathJoinSubstitution([FindPackageShare("susp_ros"), "config", name])
+CONFIG_FILES = ("vehicle.yaml", "road_paper.yaml", "lqr.yaml", "sim.yaml")
+
+
+def _config(*parts):
+    return PathJoinSubstitution([FindPackageShare("susp_ros"), "config", *parts])
 
 
 def generate_launch_description():
     design = LaunchConfiguration("design")
-    params = [
-        _config("vehicle.yaml"),
-        _config("road_paper.yaml"),
-        _config("lqr.yaml"),
-        _config("sim.yaml"),
-        PathJoinSubstitution([FindPackageShare("susp_ros"), "config", ["design_", design, ".yaml"]]),
-    ]
+    # a parameter file given as a list of substitutions is their concatenation (launch_ros
+    # ParameterFile); PathJoinSubstitution takes only str / Substitution items on Jazzy's launch 3.4
+    params = [_config(f) for f in CONFIG_FILES] + [[_config(), "/design_", design, ".yaml"]]
     nodes = [Node(package="susp_ros", executable=n, name=n, parameters=params, output="screen") for n in NODES]
     recorder = Node(package="susp_ros", executable="recorder", name="recorder", output="screen",
                     parameters=[{"use_sim_time": True, "output_dir": LaunchConfiguration("bag_dir")}],

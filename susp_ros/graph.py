@@ -96,6 +96,10 @@ class Graph:
             args += ["--params-file", f]
         return args + list(extra)
 
+    def recorder_params(self) -> dict[str, Any]:
+        """Parameters of the recorder this graph starts with ``record_dir`` (as ``launch/sim.launch.py`` does)."""
+        return {"output_dir": str(self.record_dir), "use_sim_time": True}
+
     def start(self, timeout: float = 30.0) -> None:
         """Start every process and wait until the episode action is available."""
         import rclpy
@@ -104,9 +108,10 @@ class Graph:
 
         if self.record_dir is not None:  # the recorder first, so every publisher finds it
             self.record_dir.mkdir(parents=True, exist_ok=True)
-            self.procs["recorder"] = NodeProcess(
-                "recorder", ["--ros-args", "-p", f"output_dir:={self.record_dir}", "-p", "use_sim_time:=true"],
-                self.env, self.log_dir / "recorder.log")
+            rec = [a for k, v in self.recorder_params().items()
+                   for a in ("-p", f"{k}:={str(v).lower() if isinstance(v, bool) else v}")]
+            self.procs["recorder"] = NodeProcess("recorder", ["--ros-args", *rec], self.env,
+                                                 self.log_dir / "recorder.log")
         for name in self.node_names:
             self.procs[name] = NodeProcess(name, self._args(), self.env, self.log_dir / f"{name}.log",
                                            nice=BACKGROUND_NICE.get(name, 0))

@@ -35,6 +35,7 @@ from typing import Any
 
 import rclpy
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType, SetParametersResult
+from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -395,20 +396,86 @@ def _params_files(argv: Sequence[str]) -> list[str]:
     return files
 
 
-def check_params_files(argv: Sequence[str], specs: Iterable[ParamSpec], node_name: str) -> None:
-    """Validate ``--params-file`` arguments before rclpy reads them.
+def _ros_args_scopes(argv: Sequence[str]) -> list[str]:
+    """The arguments inside ``--ros-args ... [--]`` scopes (where rcl reads ``-p`` and ``-r``)."""
+    out: list[str] = []
+    inside = False
+    for a in argv:
+        if a == "--ros-args":
+            inside = True
+        elif a == "--":
+            inside = False
+        elif inside:
+            out.append(a)
+    return out
 
-    Sections for this node (``node_name`` or ``/node_name``) may only hold
-    this node's parameters; shared ``/**`` sections may hold others'.
+
+def _param_overrides(argv: Sequence[str], node_name: str) -> list[tuple[str, str]]:
+    """``(name, value text)`` of every ``-p`` / ``--param`` override that applies to ``node_name``.
+
+    rcl's forms are ``-p name:=value`` and ``-p node:name:=value`` (for one
+    node only); a ``-r __node:=other`` rename makes ``other`` the node's name.
 
     Raises
     ------
     ConfigError
-        Naming the file and, for an unknown key of this node or a bad value, the key.
+        For a ``-p`` without ``name:=value``.
+    """
+    ros = _ros_args_scopes(argv)
+    names = {node_name}
+    for i, a in enumerate(ros[:-1]):
+        if a in ("-r", "--remap") and ros[i + 1].startswith(("__node:=", "__name:=")):
+            names.add(ros[i + 1].split(":=", 1)[1])
+    out = []
+    for i, a in enumerate(ros):
+        if a not in ("-p", "--param"):
+            continue
+        rule = ros[i + 1] if i + 1 < len(ros) else ""
+        if ":=" not in rule or not rule.split(":=", 1)[0]:
+            raise ConfigError(f"bad {a} argument {rule!r}: expected {a} name:=value")
+        key, text = rule.split(":=", 1)
+        if ":" in key:
+            node, key = key.split(":", 1)
+            if node.lstrip("/") not in names:
+                continue
+        out.append((key, text))
+    return out
+
+
+def check_params_files(argv: Sequence[str], specs: Iterable[ParamSpec], node_name: str) -> None:
+    """Validate ``--params-file`` and ``-p`` arguments before rclpy reads them.
+
+    Sections for this node (``node_name`` or ``/node_name``) may only hold
+    this node's parameters; shared ``/**`` sections may hold others'.  A
+    ``-p name:=value`` override (its value read as YAML, as rcl does) must
+    name a parameter of this node and satisfy its schema.
+
+    Raises
+    ------
+    ConfigError
+        Naming the file and, for an unknown key of this node or a bad value,
+        the key; or naming the ``-p`` parameter and the reason.
     """
     import yaml
 
     by_name = {s.name: s for s in specs}
+    for key, text in _param_overrides(argv, node_name):
+        spec = by_name.get(key)
+        if spec is None:
+            if key != "use_sim_time":
+                raise ConfigError(f"-p {key}:={text}: node {node_name!r} has no parameter {key!r}")
+            continue
+        try:
+            value = yaml.safe_load(text)
+        except yaml.YAMLError:
+            value = text
+        if isinstance(spec.default, float) and isinstance(value, int) and not isinstance(value, bool):
+            raise ConfigError(f"-p {key}:={text}: {key} is a double parameter; write {float(value)!r}")
+        if isinstance(spec.default, str) and not isinstance(value, str):
+            raise ConfigError(f"-p {key}:={text}: {key} is a string parameter, got {type(value).__name__} "
+                              f"{value!r} (YAML-quote it)")
+        if (reason := spec.check(value)):
+            raise ConfigError(f"-p {key}:={text}: {reason}")
     for f in _params_files(argv):
         load_params_file(f)  # raises ConfigError naming the file
         with open(f) as fh:
@@ -469,6 +536,9 @@ def run_node(factory: Callable[[], Node], specs: Iterable[ParamSpec], node_name:
         pass
     except SuspError as exc:
         print(f"{node_name}: error: {exc}", file=sys.stderr)
+        return 2
+    except ParameterException as exc:  # an override rclpy rejects that check_params_files let through
+        print(f"{node_name}: error: bad parameter: {exc}", file=sys.stderr)
         return 2
     finally:
         if node is not None:

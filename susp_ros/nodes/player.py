@@ -28,7 +28,7 @@ from typing import Any
 
 import rclpy
 from rcl_interfaces.msg import ParameterDescriptor, ParameterType
-from rclpy.exceptions import ParameterUninitializedException
+from rclpy.exceptions import ParameterException, ParameterUninitializedException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from rclpy.utilities import remove_ros_args
@@ -162,7 +162,7 @@ def run_player(bag: str | None = None, options: PlayOptions | None = None,
         node.run()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except SuspError as exc:
+    except (SuspError, ParameterException) as exc:
         print(f"{prog}: error: {exc}", file=sys.stderr)
         return 2
     finally:

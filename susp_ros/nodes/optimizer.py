@@ -68,6 +68,10 @@ SPECS: list[ParamSpec] = [
     ParamSpec("eval_timeout", 60.0, "max wall time for one batch or graph episode [s]", 0.1, 86400.0,
               positive=True),
     ParamSpec("retries", 2, "extra attempts of a failed batch [-]", 0, 100),
+    ParamSpec("backend_timeout", 30.0, "at start-up, max wall time to wait for the back-end (batch: every "
+              "evaluator's /<name>/evaluate action; graph: the plant's /run_episode action and the parameter "
+              "services of the nodes it sets); then the node exits with code 1 naming what is missing [s]",
+              0.1, 86400.0, positive=True),
     ParamSpec("exit_when_done", True, "shut the node down after the run"),
     ParamSpec("progress_subscribers", 0, "wait (max 10 s) for this many /optimizer/progress subscribers [-]",
               0, 1000),
@@ -152,14 +156,37 @@ class OptimizerNode(SuspNode):
             time.sleep(0.02)
         wait_matched(self, [(self._pub_progress, TOPIC_OPT_PROGRESS)], timeout=2.0)
 
-    def _wait_backend(self, timeout: float = 60.0) -> None:
+    def _backend(self) -> dict[str, Any]:
+        """What the back-end needs, by a name for the user: action and parameter-service clients."""
+        if self._p["backend"] == "batch":
+            return {f"action /{n}/evaluate": c for n, c in self._eval_clients.items()}
+        need: dict[str, Any] = {f"action {EPISODE_ACTION}": self._episode}
+        need.update({f"parameter services of /{n}": c for n, c in getattr(self, "_param_clients", {}).items()})
+        return need
+
+    def _wait_backend(self) -> None:
+        """Wait (parameter ``backend_timeout``) until every action server and parameter service is there.
+
+        Raises
+        ------
+        EvaluationError
+            Naming what did not appear in time.
+        """
+        timeout = float(self._p["backend_timeout"])
+        need = self._backend()
+
+        def missing() -> list[str]:
+            return [k for k, c in need.items()
+                    if not (c.server_is_ready() if isinstance(c, ActionClient) else c.services_are_ready())]
+
+        self.get_logger().info(f"waiting up to {timeout:g} s (backend_timeout) for the {self._p['backend']} "
+                               f"back-end: {', '.join(need)}")
         t0 = time.monotonic()
-        clients = list(self._eval_clients.values()) if self._p["backend"] == "batch" else [self._episode]
-        while not all(c.server_is_ready() for c in clients):
+        while (gone := missing()):
             if time.monotonic() - t0 > timeout:
-                missing = [n for n, c in getattr(self, "_eval_clients", {"plant": self._episode}).items()
-                           if not c.server_is_ready()]
-                raise EvaluationError(f"back-end not available within {timeout:.0f} s: {', '.join(missing)}")
+                hint = "evaluator node(s)" if self._p["backend"] == "batch" else "node graph (plant, controller, ...)"
+                raise EvaluationError(f"{self._p['backend']} back-end not available within {timeout:g} s "
+                                      f"(backend_timeout): no {'; no '.join(gone)} (start the {hint} first)")
             time.sleep(0.05)
 
     def _progress(self, info: ProgressInfo) -> None:

@@ -3,13 +3,15 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from .core.errors import ConfigError
-from .core.evaluate import EpisodeConfig
 from .core.lqr import WEIGHT_GROUPS, log_weights
 from .core.params import load_params_file, vehicle_from_mapping
 from .core.road import make_road
+
+if TYPE_CHECKING:  # core.evaluate (the batch evaluator) is imported where an EpisodeConfig is built:
+    from .core.evaluate import EpisodeConfig  # the road node, which needs only road_from_flat, never loads it
 
 __all__ = ["add_episode_arguments", "episode_config_from_args", "episode_config_from_flat", "config_dir",
            "road_from_flat"]
@@ -69,6 +71,8 @@ def road_from_flat(flat: dict[str, Any], a: float, b: float) -> Any:
 
 def episode_config_from_flat(flat: dict[str, Any], **kw: Any) -> EpisodeConfig:
     """Build an :class:`EpisodeConfig` from flattened ``vehicle.* road.* lqr.*`` parameters."""
+    from .core.evaluate import EpisodeConfig
+
     known = ("vehicle.", "road.", "lqr.", "design.", "use_sim_time")
     for k in flat:
         if k in NODE_KEYS:

@@ -14,7 +14,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg
 
 from .errors import ParameterError
 
@@ -69,6 +68,8 @@ def discretize(A: np.ndarray, B: np.ndarray, G: np.ndarray, dt: float) -> Discre
     Mbig[:, :n, n:n + m] = B * dt
     Mbig[:, n:n + m, n + m:n + 2 * m] = np.eye(m)
     Mbig[:, :n, n + 2 * m:] = G * dt
+    import scipy.linalg  # on first use: ~0.3 s, not needed by the nodes that import DiscreteModel only
+
     E = scipy.linalg.expm(Mbig)
     Phi = E[:, :n, :n]
     G1 = E[:, :n, n:n + m]  # integral of the held part

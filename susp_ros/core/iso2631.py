@@ -73,7 +73,6 @@ from typing import Any, Final, NamedTuple, Union
 
 import numpy as np
 import numpy.typing as npt
-from scipy import signal as _signal
 
 from susp_ros.core.errors import ParameterError
 
@@ -155,7 +154,20 @@ _VDV_RATIO_LIMIT: Final[float] = 1.75
 # cancellation error of long records).
 _CHUNK: Final[int] = 1 << 16
 
-_freqz_sos = getattr(_signal, "freqz_sos", None) or _signal.sosfreqz
+
+
+def _scipy_signal() -> Any:
+    """``scipy.signal``, imported on first use: it costs ~0.5 s (it pulls in scipy.stats), and the
+    nodes that only need this module's constants and design formulas (plant, controller, road)
+    never filter."""
+    from scipy import signal
+
+    return signal
+
+
+def _freqz_sos(*args: Any, **kw: Any) -> Any:
+    sig = _scipy_signal()
+    return (getattr(sig, "freqz_sos", None) or sig.sosfreqz)(*args, **kw)
 
 
 # --------------------------------------------------------------------------
@@ -434,7 +446,7 @@ def apply_weighting(name: str, x: npt.ArrayLike, fs: float) -> FloatArray:
     fs_v = _check_fs(fs)
     xa = _as_signal(x, "x")
     # copy: the cached array is read-only and sosfilt wants a writable buffer
-    return np.asarray(_signal.sosfilt(weighting_sos(name, fs_v), xa, axis=-1))
+    return np.asarray(_scipy_signal().sosfilt(weighting_sos(name, fs_v), xa, axis=-1))
 
 
 class WeightingFilter:
@@ -510,7 +522,7 @@ class WeightingFilter:
             )
         if xa.shape[-1] == 0:
             return xa.copy()
-        y, self.zi = _signal.sosfilt(self.sos, xa, axis=-1, zi=self.zi)
+        y, self.zi = _scipy_signal().sosfilt(self.sos, xa, axis=-1, zi=self.zi)
         y = np.asarray(y)
         return y[..., 0] if single else y
 

@@ -46,12 +46,14 @@ from abc import ABC, abstractmethod
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
-from typing import Any, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
-from scipy.interpolate import CubicSpline, PPoly
 
 from susp_ros.core.errors import ConfigError, RoadFileError
+
+if TYPE_CHECKING:
+    from scipy.interpolate import PPoly
 
 __all__ = [
     "DEFAULT_A",
@@ -844,6 +846,8 @@ class ISO8608Road(Road):
 # measured road
 # --------------------------------------------------------------------------
 def _linear_ppoly(x: np.ndarray, y: np.ndarray) -> PPoly:
+    from scipy.interpolate import PPoly  # on first use: most roads need no interpolation
+
     slope = np.diff(y, axis=0) / np.diff(x)[:, None]
     return PPoly(np.stack([slope, y[:-1]]), x, extrapolate=False)
 
@@ -921,6 +925,8 @@ class MeasuredRoad(Road):
             _set(self, name, _readonly(v))
         y = np.stack([self.left, self.right], axis=1)
         if self.method == "cubic":
+            from scipy.interpolate import CubicSpline  # on first use (only measured roads need it)
+
             spl: PPoly = CubicSpline(self.x, y, axis=0, extrapolate=False)
         else:
             spl = _linear_ppoly(self.x, y)

@@ -11,6 +11,7 @@ reset request), the complete ``/episode_result``.
 from __future__ import annotations
 
 import numpy as np
+import scipy.signal  # noqa: F401 - every episode filters (ISO 2631 sosfilt): load it at start-up
 from susp_interfaces.msg import EpisodeProgress, EpisodeResult, VehicleState
 from susp_interfaces.srv import ResetEpisode
 

@@ -126,15 +126,37 @@ class Graph:
             if time.monotonic() - t0 > timeout:
                 raise GraphError(f"the plant's /run_episode action did not appear within {timeout} s "
                                  f"(logs in {self.log_dir})")
-            rclpy.spin_once(self._node, timeout_sec=0.1)
+            rclpy.spin_once(self._node, timeout_sec=0.02)
         if self.record_dir is not None:
             self._wait_recorder(timeout - (time.monotonic() - t0))
         else:
-            # let the nodes finish discovering subscribers that were there before them (a recorder,
-            # topic echo): the plant, road and metrics nodes match the ones they know before an episode
-            t1 = time.monotonic()
-            while time.monotonic() - t1 < 0.5:
-                rclpy.spin_once(self._node, timeout_sec=0.05)
+            self._settle_outside_readers()
+
+    def _outside_readers(self) -> list[str]:
+        """Nodes outside this graph (``ros2 topic echo``, a recorder started by hand) reading its topics."""
+        from .nodes.common import TOPIC_CLOCK, TOPIC_COMMAND, TOPIC_RESULT, TOPIC_ROAD, TOPIC_STATE
+
+        ours = {*self.node_names, *(f"{n}_io" for n in self.node_names), self._node.get_name()}
+        return sorted({r.node_name for t in (TOPIC_STATE, TOPIC_CLOCK, TOPIC_ROAD, TOPIC_COMMAND, TOPIC_RESULT)
+                       for r in self._node.get_subscriptions_info_by_topic(t) if r.node_name not in ours})
+
+    def _settle_outside_readers(self, grace: float = 0.5) -> None:
+        """Give the nodes ``grace`` s to discover readers that were there before them, if there are any.
+
+        Before an episode the plant and road nodes wait until they matched every
+        reader they have discovered (``nodes.common.unmatched``); what no node can
+        see from outside is whether they have discovered an older reader yet.  So
+        only when this client sees such a reader does start-up wait (participants
+        announce every 0.25 s with config/fastdds_discovery.xml); with none, it
+        does not wait at all.
+        """
+        import rclpy
+
+        if not self._outside_readers():
+            return
+        t1 = time.monotonic()
+        while time.monotonic() - t1 < grace:
+            rclpy.spin_once(self._node, timeout_sec=0.05)
 
     def _wait_recorder(self, timeout: float) -> None:
         import rclpy

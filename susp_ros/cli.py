@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import sys
+from typing import NoReturn
 
 from .core.errors import SuspError
 
@@ -25,10 +26,17 @@ SUBCOMMANDS: tuple[str, ...] = (
 )
 
 
+class _OneLineParser(argparse.ArgumentParser):
+    """A bad command line is one line on stderr and exit code 2, as every other refused input."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="susp", description="susp_ros: 8-DOF full-car suspension simulation "
-                                "and design optimisation (ROS 2 Jazzy)")
-    sub = p.add_subparsers(dest="command", metavar="COMMAND")
+    p = _OneLineParser(prog="susp", description="susp_ros: 8-DOF full-car suspension simulation "
+                       "and design optimisation (ROS 2 Jazzy)")
+    sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=_OneLineParser)
     sub.required = True
     for mod in SUBCOMMANDS:
         try:

@@ -33,7 +33,8 @@ def add_episode_arguments(p: argparse.ArgumentParser) -> None:
                    help="passive (no actuator) or active (LQR); default: from the design name, else passive")
     p.add_argument("--duration", type=float, default=10.0, help="episode duration (s), default 10")
     p.add_argument("--rate", type=float, default=1000.0, help="plant rate (Hz), default 1000")
-    p.add_argument("--controller-rate", type=float, default=1000.0, help="LQR update rate (Hz), default 1000")
+    p.add_argument("--controller-rate", type=float, default=None,
+                   help="LQR update rate (Hz), dividing the plant rate; default: the plant rate")
     p.add_argument("--force-limit", type=float, default=None, help="actuator force limit (N), default none")
     p.add_argument("--params-file", action="append", default=[], metavar="YAML",
                    help="ROS parameter file(s) with vehicle.*, road.*, lqr.* keys (may repeat)")
@@ -50,17 +51,24 @@ NODE_KEYS = frozenset({
 def road_from_flat(flat: dict[str, Any], a: float, b: float) -> Any:
     """Road from flattened parameters ``road.type`` and ``road.<type>.<key>`` (the node's schema).
 
-    ``road.type: csv`` reads ``road.csv.path`` at ``road.csv.speed``.
-    Keys of other types are ignored, so one file can hold several set-ups.
+    ``road.type: csv`` reads ``road.csv.path`` at ``road.csv.speed`` (and ``method``, ``outside``,
+    ``start_time``).  Keys of other types than ``road.type`` are checked but not used, so one
+    file can hold several set-ups; an unknown or misplaced key (``road.right_delay``,
+    ``road.csv.foo``) or a bad value is refused with the words of
+    :func:`~susp_ros.core.road.road_key_reason`, the validator of the ``road_profile`` node.
     """
-    from .core.road import MeasuredRoad
+    from .core.road import CSV_KEYS, MeasuredRoad, road_key_reason
 
+    for k, v in flat.items():
+        if k.startswith("road.") and (why := road_key_reason(k, v)):
+            raise ConfigError(why)
     kind = flat.get("road.type", "paper")
     if kind == "csv":
         path = flat.get("road.csv.path")
         if not path:
             raise ConfigError("road.type is 'csv' but road.csv.path is not set")
-        return MeasuredRoad.from_csv(path, speed=float(flat.get("road.csv.speed", 20.0)), a=a, b=b)
+        kw = {k: flat[f"road.csv.{k}"] for k in CSV_KEYS if k != "path" and f"road.csv.{k}" in flat}
+        return MeasuredRoad.from_csv(path, a=a, b=b, **kw)
     prefix = f"road.{kind}."
     spec: dict[str, Any] = {"type": kind}
     spec.update({k[len(prefix):]: v for k, v in flat.items() if k.startswith(prefix)})
@@ -78,7 +86,7 @@ def episode_config_from_flat(flat: dict[str, Any], **kw: Any) -> EpisodeConfig:
     vehicle = vehicle_from_mapping({k: v for k, v in flat.items() if k.startswith("vehicle.")})
     road = road_from_flat(flat, vehicle.a, vehicle.b) if any(k.startswith("road.") for k in flat) else None
     lqr = {k[4:]: v for k, v in flat.items() if k.startswith("lqr.")}
-    r = float(lqr.pop("r", 1.0))
+    r = lqr.pop("r", 1.0)  # validated by EpisodeConfig (core.rules, the nodes' words)
     groups = {k[len("log_weight."):]: v for k, v in lqr.items() if k.startswith("log_weight.")}
     other = sorted(set(lqr) - {"log_weight." + g for g in groups})
     if other:
@@ -94,4 +102,5 @@ def episode_config_from_args(args: argparse.Namespace) -> EpisodeConfig:
     mode = args.mode or ("active" if "active" in str(getattr(args, "design", "")) else "passive")
     flat.pop("mode", None)
     return episode_config_from_flat(flat, mode=mode, duration=args.duration, fs=args.rate,
-                                    controller_rate=args.controller_rate, force_limit=args.force_limit)
+                                    controller_rate=args.rate if args.controller_rate is None else args.controller_rate,
+                                    force_limit=args.force_limit)

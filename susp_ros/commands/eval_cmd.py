@@ -30,11 +30,24 @@ def run(args: argparse.Namespace) -> int:
     cfg = episode_config_from_args(args)
     r = evaluate_one(design, cfg)
     r["design_name"] = label
+    warn_episode(cfg, design.as_array(), "eval")
     if args.json:
         print(json.dumps(r, indent=2))
     else:
         print(format_table(r))
     return 0
+
+
+def warn_episode(cfg: Any, x: Any, command: str) -> list[str]:
+    """Print (stderr) and return the episode's warnings and the designs outside Table 2."""
+    import sys
+
+    from ..core.params import bounds_warning
+
+    lines = cfg.warnings() + (bounds_warning(x) if x is not None else [])
+    for w in lines:
+        print(f"susp {command}: warning: {w}", file=sys.stderr)
+    return lines
 
 
 _ROWS = (
@@ -77,6 +90,8 @@ def format_table(r: dict[str, Any]) -> str:
     viol = [f"g{i + 1}={g:.3g}" for i, g in enumerate(r["g"]) if g > 0]
     lines.append(f"  comfort (ISO 2631-1): {comfort_label(r['seat_wrms'])}")
     lines.append(f"  feasible: {r['feasible']}" + (f"  (violated: {', '.join(viol)})" if viol else ""))
+    if r.get("out_of_bounds"):
+        lines.append(f"  outside the paper's Table 2 bounds: {', '.join(r['out_of_bounds'])}")
     if r.get("error"):
         lines.append(f"  error: {r['error']}")
     return "\n".join(lines)

@@ -20,7 +20,11 @@ def register(sub: Any) -> None:
     p.add_argument("--method", choices=("ga", "sa", "sa-scipy", "nsga2"), default="ga")
     p.add_argument("--mode", choices=("passive", "active"), default="passive")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--budget", type=int, default=None, help="maximum evaluations (default: 800)")
+    p.add_argument("--budget", type=int, default=None,
+                   help="maximum evaluations (default: the paper's 2000 = 40 x 50; the demo uses its own 800)")
+    p.add_argument("--bounds", action="append", default=[], metavar="NAME=LO:HI",
+                   help="custom bounds of a design variable (kp, cp, kf, cf, kr, cr; N/m, N s/m), "
+                        "e.g. kf=80000:95000 (may repeat; default: the paper's Table 2)")
     p.add_argument("--pop-size", type=int, default=0, help="population or SA chains (0 = method default)")
     p.add_argument("--backend", choices=("batch", "graph"), default="batch")
     p.add_argument("--evaluators", type=int, default=2, help="evaluator processes for the batch back-end")
@@ -33,11 +37,33 @@ def register(sub: Any) -> None:
     p.set_defaults(func=run)
 
 
+def parse_bounds(items: list[str]) -> dict[str, tuple[float, float]]:
+    """``["kf=80000:95000", ...]`` -> ``{"kf": (80000.0, 95000.0)}``; raises :class:`ParameterError` naming the item."""
+    from ..core.errors import ParameterError
+    from ..core.params import DESIGN_NAMES
+
+    out: dict[str, tuple[float, float]] = {}
+    for item in items:
+        name, _, rng = item.partition("=")
+        lo, sep, hi = rng.partition(":")
+        if name not in DESIGN_NAMES or not sep:
+            raise ParameterError(f"--bounds {item!r} must be NAME=LO:HI with NAME one of {', '.join(DESIGN_NAMES)}")
+        try:
+            out[name] = (float(lo), float(hi))
+        except ValueError:
+            raise ParameterError(f"--bounds {item!r}: LO and HI must be numbers") from None
+    return out
+
+
 def optimize(method: str, mode: str, seed: int, budget: int | None = None, *, backend: str = "batch",
              evaluators: int = 2, pop_size: int = 0, with_lqr: bool = False, duration: float = 10.0,
              log: str | None = None, resume: str | None = None, log_dir: str | Path | None = None,
-             progress: Any = None, timeout: float = 3600.0) -> dict[str, Any]:
+             progress: Any = None, timeout: float = 3600.0,
+             bounds: dict[str, tuple[float, float]] | None = None) -> dict[str, Any]:
     """Run one optimisation through the nodes; return the optimizer's JSON summary.
+
+    ``budget`` None is the paper's (:data:`~susp_ros.optim.runner.DEFAULT_BUDGET`, 2000);
+    ``bounds`` overrides the Table 2 bounds of some design variables.
 
     Raises
     ------
@@ -51,17 +77,30 @@ def optimize(method: str, mode: str, seed: int, budget: int | None = None, *, ba
     from ..graph import Graph, GraphError
     from ..nodes.common import TOPIC_OPT_PROGRESS, progress_qos
     from ..optim import read_trial_log
-    from ..optim.runner import DEFAULT_POP_SIZE, min_budget
+    from ..core.rules import require
+    from ..optim import SearchSpace
+    from ..optim.runner import DEFAULT_BUDGET, DEFAULT_POP_SIZE, min_budget
     from ..rosenv import NodeProcess
 
     # everything that can be checked here is checked before any process starts
+    require("duration", duration)
+    for name, value, least in (("seed", seed, 0), ("pop_size", pop_size, 0), ("evaluators", evaluators, 1)):
+        if isinstance(value, bool) or not isinstance(value, int) or value < least:
+            raise ParameterError(f"{name} = {value!r} must be an integer >= {least}")
+    if budget is not None and (isinstance(budget, bool) or not isinstance(budget, int)):
+        raise ParameterError(f"budget = {budget!r} must be an integer")
+    for n, (lo, hi) in (bounds or {}).items():
+        require(f"design.{n}", lo)
+        require(f"design.{n}", hi)
+    space = SearchSpace.default(with_lqr=with_lqr, design_bounds=bounds or {})  # DesignError naming the variable
+    budget = DEFAULT_BUDGET[method] if budget is None else budget
     if resume:
         if not Path(resume).exists():
             raise ConfigError(f"trial log {resume!r} to resume does not exist")
         read_trial_log(resume)  # raises TrialLogError naming the file and line; never writes
     ps = pop_size or DEFAULT_POP_SIZE.get(method)
     need = min_budget(method, ps)
-    if budget is not None and budget < need:
+    if budget < need:
         raise ParameterError(f"budget {budget} is too small for {method} with population {ps}: it needs >= {need}")
     if log and not resume and Path(log).exists():
         raise ConfigError(f"trial log {log!r} exists; give --resume {log} to continue it, or another --log")
@@ -88,12 +127,15 @@ def optimize(method: str, mode: str, seed: int, budget: int | None = None, *, ba
             Path("results/optimize").mkdir(parents=True, exist_ok=True)
             log = f"results/optimize/trials_{method}_{mode}_seed{seed}_{stamp}.jsonl"
         tl = str(Path(resume or log).resolve())
-        params = {"method": method, "mode": mode, "seed": seed, "budget": budget or 800, "pop_size": pop_size,
+        params = {"method": method, "mode": mode, "seed": seed, "budget": budget, "pop_size": pop_size,
                   "backend": backend, "with_lqr": with_lqr, "trial_log": tl, "resume": bool(resume),
                   "result_file": str(result_file), "episode_duration": duration, "progress_subscribers": 1}
         for k, v in params.items():
             extra += ["-p", f"{k}:={json.dumps(v) if isinstance(v, bool) else v}"]
         extra += ["-p", "evaluators:=[" + ",".join(names) + "]"]
+        for j, n in enumerate(space.names[:6]):
+            extra += ["-p", f"bounds.{n}.lower:={float(space.lower[j])!r}", "-p",
+                      f"bounds.{n}.upper:={float(space.upper[j])!r}"]
         g._node.create_subscription(OptimizerProgress, TOPIC_OPT_PROGRESS,
                                     progress or (lambda m: None), progress_qos())
         opt = NodeProcess("optimizer", ["--ros-args", *extra], g.env, logs / "optimizer.log")
@@ -134,7 +176,7 @@ def run(args: argparse.Namespace) -> int:
     bar = _Bar(quiet=args.json)
     s = optimize(args.method, args.mode, args.seed, args.budget, backend=args.backend, evaluators=args.evaluators,
                  pop_size=args.pop_size, with_lqr=args.with_lqr, duration=args.duration, log=args.log,
-                 resume=args.resume, progress=bar)
+                 resume=args.resume, progress=bar, bounds=parse_bounds(args.bounds))
     bar.close()
     best = dict(s["best"])
     best["optimization"] = {k: s[k] for k in ("method", "seed", "budget", "pop_size", "n_evals", "n_new",

@@ -8,17 +8,23 @@ as piecewise constant (zero-order hold, as a digital controller applies it):
 
 with every matrix taken from one matrix exponential of an augmented system
 (Franklin, Powell & Workman, *Digital Control of Dynamic Systems*, sec. 6.3.2).
+
+A road-rate input ``Bd Q'`` (tyre damping) fits the same hold: with Q linear
+between samples, Q' is the constant (Q[k+1] - Q[k]) / dt over the step, so it
+adds ``Gamma0 Bd (Q[k+1] - Q[k]) / dt`` with ``Gamma0 = int_0^dt e^{A s} ds``,
+the zero-order-hold integral that ``Gd`` already uses.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import scipy.linalg
 
 from .errors import ParameterError
 
-__all__ = ["DiscreteModel", "discretize"]
+__all__ = ["DiscreteModel", "discretize", "discretize_model"]
 
 
 @dataclass(frozen=True)
@@ -40,8 +46,9 @@ class DiscreteModel:
     dt: float
 
 
-def discretize(A: np.ndarray, B: np.ndarray, G: np.ndarray, dt: float) -> DiscreteModel:
-    """Discretise ``x' = A x + B Q + G F`` exactly (FOH on Q, ZOH on F).
+def discretize(A: np.ndarray, B: np.ndarray, G: np.ndarray, dt: float,
+               Bd: np.ndarray | None = None) -> DiscreteModel:
+    """Discretise ``x' = A x + B Q + Bd Q' + G F`` exactly (FOH on Q, ZOH on F).
 
     Parameters
     ----------
@@ -50,6 +57,9 @@ def discretize(A: np.ndarray, B: np.ndarray, G: np.ndarray, dt: float) -> Discre
     G : (n, mf) actuator matrix.
     dt : float
         Plant step (s), finite and positive.
+    Bd : (n, m), optional
+        Road-rate input matrix (:attr:`FullCarModel.Bd`, tyre damping); None or zero: none.
+        Callers with a model pass ``Bd=model.Bd`` (or use :func:`discretize_model`).
 
     Returns
     -------
@@ -62,7 +72,10 @@ def discretize(A: np.ndarray, B: np.ndarray, G: np.ndarray, dt: float) -> Discre
         A = A[None]
     P, n, _ = A.shape
     m = B.shape[1]
-    mf = G.shape[1]
+    rate = Bd is not None and bool(np.any(Bd))
+    if rate:  # Q' is held over the step like F: one more set of held inputs
+        G = np.concatenate([G, np.asarray(Bd, dtype=float)], axis=-1)
+    mf = G.shape[-1]
     N = n + 2 * m + mf
     Mbig = np.zeros((P, N, N))
     Mbig[:, :n, :n] = A * dt
@@ -74,5 +87,14 @@ def discretize(A: np.ndarray, B: np.ndarray, G: np.ndarray, dt: float) -> Discre
     G1 = E[:, :n, n:n + m]  # integral of the held part
     G2 = E[:, :n, n + m:n + 2 * m]  # integral of the ramp part
     Gd = E[:, :n, n + 2 * m:]
-    return DiscreteModel(Phi=np.ascontiguousarray(Phi), Bq0=np.ascontiguousarray(G1 - G2),
-                         Bq1=np.ascontiguousarray(G2), Gd=np.ascontiguousarray(Gd), dt=float(dt))
+    Bq0, Bq1 = G1 - G2, G2
+    if rate:
+        Gd, Gr = Gd[:, :, :mf - m], Gd[:, :, mf - m:] / dt
+        Bq0, Bq1 = Bq0 - Gr, Bq1 + Gr
+    return DiscreteModel(Phi=np.ascontiguousarray(Phi), Bq0=np.ascontiguousarray(Bq0),
+                         Bq1=np.ascontiguousarray(Bq1), Gd=np.ascontiguousarray(Gd), dt=float(dt))
+
+
+def discretize_model(model: Any, dt: float) -> DiscreteModel:
+    """:func:`discretize` of a :class:`~susp_ros.core.model.FullCarModel`, road rate (tyre damping) included."""
+    return discretize(model.A, model.B, model.G, dt, Bd=model.Bd)

@@ -16,12 +16,13 @@ from typing import Any
 import numpy as np
 
 from . import lqr as lqr_mod
-from .discretize import discretize
-from .errors import ParameterError
+from .discretize import discretize_model
+from .errors import ParameterError, SuspError
+from .rules import LOG_WEIGHT_RULE, WK_RATE_OK_HZ, require
 from .metrics import (CORNER_KEYS, DIVERGED, FAILED_OBJECTIVE, METRIC_KEYS, NEEDED_OUTPUTS,
                       EpisodeAccumulator, Limits)
 from .model import build_model, output_matrices
-from .params import DESIGN_NAMES, Design, Vehicle, design_matrix
+from .params import DESIGN_BOUNDS, DESIGN_NAMES, Design, Vehicle, design_matrix, design_reasons, out_of_bounds
 from .road import PaperDoubleDepression, Road, sample_road
 from .simulate import HAVE_FUSED, Controller, fused_modal_metrics, modal_response, stepper_response
 
@@ -61,19 +62,46 @@ class EpisodeConfig:
 
     def __post_init__(self) -> None:
         if self.mode not in MODES:
-            raise ParameterError(f"mode must be one of {MODES}, got {self.mode!r}")
-        for n in ("duration", "fs", "controller_rate", "lqr_r"):
-            v = getattr(self, n)
-            if not (isinstance(v, int | float) and np.isfinite(v) and v > 0):
-                raise ParameterError(f"{n} must be finite and positive, got {v!r}")
-        if self.force_limit is not None and not (np.isfinite(self.force_limit) and self.force_limit > 0):
-            raise ParameterError(f"force_limit must be finite and positive or None, got {self.force_limit!r}")
+            raise ParameterError(f"mode = {self.mode!r} must be one of {', '.join(MODES)}")
+        # the rules of the nodes' parameters of the same names (core.rules: one validator)
+        for field_name, param in (("duration", "duration"), ("fs", "rate"), ("controller_rate", "controller_rate"),
+                                  ("lqr_r", "lqr.r")):
+            object.__setattr__(self, field_name, require(param, getattr(self, field_name)))
+        if self.force_limit is not None:
+            object.__setattr__(self, "force_limit", require("force_limit", self.force_limit))
+        w = np.asarray(self.lqr_log_weights, dtype=object).reshape(-1)
+        for i, v in enumerate(w):
+            why = LOG_WEIGHT_RULE.reason(f"lqr_log_weights[{i}]", v)
+            if why:
+                raise ParameterError(why)
         ratio = self.fs / self.controller_rate
         if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
             raise ParameterError(
-                f"controller_rate {self.controller_rate!r} Hz must divide the plant rate {self.fs!r} Hz")
+                f"controller_rate = {self.controller_rate!r} Hz must divide the plant rate {self.fs!r} Hz")
         if self.road is None:
             object.__setattr__(self, "road", PaperDoubleDepression(a=self.vehicle.a, b=self.vehicle.b))
+
+    def warnings(self) -> list[str]:
+        """What the user should know about this episode although it runs (one line each).
+
+        * the road never reaches the car within the episode (every wheel input is zero);
+        * the plant rate is below :data:`~susp_ros.core.rules.WK_RATE_OK_HZ`, where the digital
+          Wk filter is a best effort: its measured gain error up to 80 Hz is stated.
+        """
+        out = []
+        _, q, _ = sample_road(self.road, self.duration, self.fs)
+        if not np.any(q):
+            start = getattr(self.road, "start_time", None)
+            when = f"; it starts at {start:g} s" if start is not None else ""
+            out.append(f"the road never reaches the car within the {self.duration:g} s episode (every wheel input is "
+                       f"0{when}): every metric is that of a car at rest")
+        if self.fs < WK_RATE_OK_HZ:
+            from .iso2631 import weighting_gain_error
+            err, f_hi = weighting_gain_error("Wk", self.fs)
+            out.append(f"rate = {self.fs:g} Hz is below {WK_RATE_OK_HZ:g} Hz, where the digital Wk filter is a best "
+                       f"effort: its gain is off by up to {100 * err:.2g} % over 0.1-{f_hi:g} Hz "
+                       "(< 1 % from 270 Hz)")
+        return out
 
     @property
     def controller_every(self) -> int:
@@ -113,6 +141,7 @@ class BatchResult:
         out["objective"] = float(m["objective"][p])
         out["feasible"] = bool(m["feasible"][p])
         out["design"] = {n: float(self.designs[p, j]) for j, n in enumerate(DESIGN_NAMES)}
+        out["out_of_bounds"] = out_of_bounds(self.designs[p])[0]
         out["mode"] = self.mode
         out["error"] = self.errors[p]
         return out
@@ -152,19 +181,56 @@ def evaluate(designs: Design | Sequence[Design] | np.ndarray, cfg: EpisodeConfig
     cfg = cfg or EpisodeConfig()
     x = design_matrix(designs if not isinstance(designs, Design) else [designs])
     P = x.shape[0]
+    if method not in ("auto", "modal", "modal-numpy", "stepper"):
+        raise ParameterError(f"method must be auto, modal, modal-numpy or stepper, got {method!r}")
     q = _road_samples(cfg)
     metrics: dict[str, np.ndarray] = {}
     errors: list[str | None] = [None] * P
+    # a design beyond the hard limits of core.rules (kp = 1e40: the numbers overflow) fails alone:
+    # it is simulated as a harmless stand-in and reported failed, the others are untouched
+    refused = design_reasons(x)
+    bad = np.array([r is not None for r in refused])
+    xs = np.where(bad[:, None], _STAND_IN, x)
     parts: list[dict[str, np.ndarray]] = []
     for c0 in range(0, P, chunk):
         sl = slice(c0, min(P, c0 + chunk))
         lw = None if lqr_log_weights is None else np.asarray(lqr_log_weights, dtype=float)[sl]
-        r, errs = _evaluate_chunk(x[sl], cfg, q, lw, method, parallel)
+        r, errs = _evaluate_isolated(xs[sl], cfg, q, lw, method, parallel)
         parts.append(r)
         errors[sl] = errs
     for k in parts[0]:
         metrics[k] = np.concatenate([p[k] for p in parts])
+    for p in np.where(bad)[0]:
+        errors[p] = refused[p]
+        metrics["objective"][p] = FAILED_OBJECTIVE
+        metrics["feasible"][p] = False
+        metrics["ok"][p] = False
     return BatchResult(designs=x, mode=cfg.mode, metrics=metrics, errors=errors)
+
+
+#: the design simulated in place of one that cannot be (the middle of the Table 2 box)
+_STAND_IN = np.array([0.5 * (DESIGN_BOUNDS[n][0] + DESIGN_BOUNDS[n][1]) for n in DESIGN_NAMES])
+
+
+def _evaluate_isolated(x: np.ndarray, cfg: EpisodeConfig, q: np.ndarray, lw: np.ndarray | None,
+                       method: str, parallel: bool) -> tuple[dict[str, np.ndarray], list[str | None]]:
+    """:func:`_evaluate_chunk`, and if linear algebra fails on the chunk, design by design."""
+    try:
+        with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+            return _evaluate_chunk(x, cfg, q, lw, method, parallel)
+    except (np.linalg.LinAlgError, ValueError, OverflowError, FloatingPointError) as exc:
+        if isinstance(exc, SuspError):
+            raise
+        if len(x) == 1:
+            r, _ = _evaluate_chunk(_STAND_IN[None], cfg, q, lw, method, parallel)
+            r["objective"][:] = FAILED_OBJECTIVE
+            r["feasible"][:] = False
+            r["ok"][:] = False
+            return r, [f"the model of this design cannot be simulated ({type(exc).__name__}: {exc})"]
+        parts = [_evaluate_isolated(x[i:i + 1], cfg, q, None if lw is None else lw[i:i + 1], method, parallel)
+                 for i in range(len(x))]
+        return ({k: np.concatenate([p[0][k] for p in parts]) for k in parts[0][0]},
+                [p[1][0] for p in parts])
 
 
 def _evaluate_chunk(x: np.ndarray, cfg: EpisodeConfig, q: np.ndarray, lw: np.ndarray | None,
@@ -172,7 +238,7 @@ def _evaluate_chunk(x: np.ndarray, cfg: EpisodeConfig, q: np.ndarray, lw: np.nda
     model = build_model(cfg.vehicle, x)
     P = model.size
     dt = 1.0 / cfg.fs
-    disc = discretize(model.A, model.B, model.G, dt)
+    disc = discretize_model(model, dt)
     Cx, Dq, Df = output_matrices(model)
     rows = list(NEEDED_OUTPUTS)
     Cx, Dq, Df = Cx[:, rows], Dq[:, rows], Df[:, rows]
@@ -262,7 +328,7 @@ def time_histories(design: Design, cfg: EpisodeConfig | None = None) -> tuple[np
 
     cfg = cfg or EpisodeConfig()
     model = build_model(cfg.vehicle, [design])
-    disc = discretize(model.A, model.B, model.G, 1.0 / cfg.fs)
+    disc = discretize_model(model, 1.0 / cfg.fs)
     Cx, Dq, Df = output_matrices(model)
     t, q, _ = sample_road(cfg.road, cfg.duration, cfg.fs)
     K = None

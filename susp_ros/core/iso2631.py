@@ -85,6 +85,7 @@ __all__ = [
     "analog_response",
     "weighting_sos",
     "digital_response",
+    "weighting_gain_error",
     "apply_weighting",
     "WeightingFilter",
     "weighted_rms",
@@ -384,6 +385,23 @@ def weighting_sos(name: str, fs: float) -> FloatArray:
     """
     _check_name(name)
     return _weighting_sos_cached(name, _check_fs(fs)).copy()
+
+
+def weighting_gain_error(name: str, fs: float, f_lo: float = 0.1, f_hi: float = 80.0,
+                         n: int = 3000) -> tuple[float, float]:
+    """Largest relative gain error ``| |H_d| / |H_a| - 1 |`` of the digital weighting at ``fs``.
+
+    Evaluated on ``n`` log-spaced frequencies from ``f_lo`` to ``min(f_hi, 0.45 fs)`` (a
+    digital filter has nothing to say above Nyquist), as the table in this module's
+    docstring.  Returns ``(error, upper frequency used)``; the error is below 1 % for
+    ``fs >= 270`` Hz (Wk).
+    """
+    fs = _check_fs(fs)
+    top = min(float(f_hi), 0.45 * fs)
+    f = np.geomspace(float(f_lo), top, int(n))
+    ha = np.abs(analog_response(name, f))
+    hd = np.abs(digital_response(name, fs, f))
+    return float(np.max(np.abs(hd / ha - 1.0))), top
 
 
 def digital_response(name: str, fs: float, f: npt.ArrayLike) -> ComplexArray:

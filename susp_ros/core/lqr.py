@@ -38,10 +38,8 @@ def log_weights(groups: Mapping[str, float] | None = None) -> np.ndarray:
     for k, v in (groups or {}).items():
         if k not in WEIGHT_GROUPS:
             raise ParameterError(f"unknown LQR weight {k!r}; valid: {', '.join(WEIGHT_GROUPS)}")
-        v = float(v)
-        if not np.isfinite(v) or not -6.0 <= v <= 16.0:
-            raise ParameterError(f"LQR log10 weight {k!r} must be finite within [-6, 16], got {v!r}")
-        g[k] = v
+        from .rules import require  # the nodes' words for lqr.log_weight.<group>
+        g[k] = require(f"lqr.log_weight.{k}", v)
     w = np.zeros(N_STATE)
     for k, idx in WEIGHT_GROUPS.items():
         w[list(idx)] = g[k]

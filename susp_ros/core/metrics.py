@@ -16,7 +16,8 @@ Definitions (every signal sampled at the plant rate, samples k = 0..N):
 * ``travel_max[i]``: max |z_body(corner i) - Z_i|;
   ``wheel_disp_max[i]`` ("road holding" in the paper): max |Z_i|;
   ``tyre_defl_max[i]``: max |Z_i - Q_i|;
-  ``tyre_load_ratio_max[i]``: max Kt |Z_i - Q_i| / static wheel load.
+  ``tyre_load_ratio_max[i]``: max Kt |Z_i - Q_i| / static wheel load, the load from the
+  model's static equilibrium under gravity (:func:`static_wheel_loads`).
 * ``natural_freq_hz``: damped frequency of the lowest body (bounce/pitch)
   mode of the passive suspension (see :func:`body_mode_frequency`).
 * ``front_ride_freq_hz`` / ``rear_ride_freq_hz``: ride frequencies of a
@@ -135,16 +136,20 @@ def ride_frequencies(model: FullCarModel) -> tuple[np.ndarray, np.ndarray]:
 
 
 def static_wheel_loads(model: FullCarModel) -> np.ndarray:
-    """Static vertical tyre load per corner (N), sprung share + seat share + unsprung mass."""
+    """Static vertical tyre load per corner (N), shape (P, 4), from the model's static equilibrium.
+
+    Under gravity the model settles at ``K q0 = f_g`` with the generalised gravity force
+    ``f_g = -g [Mp, M, 0, 0, M1, M2, M3, M4]`` (gravity acts at the CG, so it has no roll
+    or pitch moment; the seat mass hangs on its own spring), and the tyre of corner i
+    carries ``-Kt Z_i0``.  The four loads sum to the weight and balance its moments, and
+    they split as the stiffnesses do: a full car on four springs is statically
+    indeterminate, so a lever rule (which ignores the front/rear roll-stiffness split) is
+    off by up to about 1 %.
+    """
     v = model.vehicle
-    L = v.wheelbase
-    body = np.array([v.b, v.a, v.b, v.a]) / (2 * L) * v.m
-    # seat load split by lever rule over axles and sides
-    fx = np.array([(v.b + v.xp) / L, (v.a - v.xp) / L] * 2)
-    fy = np.array([(v.w - v.yp) / (2 * v.w)] * 2 + [(v.w + v.yp) / (2 * v.w)] * 2)
-    seat = v.mp * fx * fy
-    wheel = np.array([v.m_front, v.m_rear, v.m_front, v.m_rear])
-    return (body + seat + wheel) * _G
+    f = -_G * np.array([v.mp, v.m, 0.0, 0.0, v.m_front, v.m_rear, v.m_front, v.m_rear])
+    q0 = np.linalg.solve(model.K, np.broadcast_to(f, (model.K.shape[0], 8))[..., None])[..., 0]
+    return -v.kt * q0[:, 4:]
 
 
 def constraints(m: Mapping[str, Any], limits: Limits = Limits()) -> np.ndarray:

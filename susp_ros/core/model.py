@@ -28,7 +28,9 @@ spring force enters the generalised forces as ``-k_j u_j (u_j . q - r_j)``
 (virtual work), so ``K = sum_j k_j u_j u_j^T`` and ``C = sum_j c_j u_j u_j^T``
 are symmetric by construction, the road enters as ``Kt e_Zi Q_i`` and the
 actuator of corner i as ``u_i F_i`` where ``u_i`` is the suspension's vector.
-Then ``M q'' + C q' + K q = Bq Q + Bf F`` and ``x' = A x + B Q + G F``.
+Tyre damping ``ct`` acts on the tyre's elongation rate ``Z_i' - Q_i'``, so the
+road also enters through its rate: ``Bqd = ct e_Zi``.
+Then ``M q'' + C q' + K q = Bq Q + Bqd Q' + Bf F`` and ``x' = A x + B Q + Bd Q' + G F``.
 A test checks this against an independent free-body force balance.
 
 Everything is vectorised over a leading population axis P.
@@ -111,6 +113,11 @@ class FullCarModel:
     G : (16, 4) actuator matrix of the state space (1/kg ...), design independent.
     vehicle : the fixed parameters used.
     designs : (P, 6) the design variables used (:data:`DESIGN_NAMES`).
+    Bqd : (8, 4) road-rate input matrix of the second-order form (N s/m): ``ct`` on each wheel.
+    Bd : (16, 4) road-rate input matrix of the state space, design independent; zero for
+        ``ct = 0`` (the paper).  The full equations are ``M q'' + C q' + K q = Bq Q + Bqd Q' + Bf F``
+        and ``x' = A x + B Q + Bd Q' + G F``; only the wheel rows of ``Bd`` are non-zero, so no
+        output of :func:`output_matrices` (seat, body, roll, pitch) depends on ``Q'`` directly.
     """
 
     M: np.ndarray
@@ -123,6 +130,8 @@ class FullCarModel:
     G: np.ndarray
     vehicle: Vehicle
     designs: np.ndarray
+    Bqd: np.ndarray
+    Bd: np.ndarray
 
     @property
     def size(self) -> int:
@@ -163,10 +172,10 @@ def build_model(vehicle: Vehicle, designs: object) -> FullCarModel:
 
     M = np.diag([v.mp, v.m, v.ix, v.iy, v.m_front, v.m_rear, v.m_front, v.m_rear])
     Minv = np.diag(1.0 / np.diag(M))
-    # road: tyre force -kt (Z_i - Q_i) - ct (Z_i' - Q_i'); the rate term is
-    # kept out of the state-space input (ct = 0 in the paper) and handled by
-    # the discretisation as an input derivative when ct > 0 is requested.
+    # road: tyre force -kt (Z_i - Q_i) - ct (Z_i' - Q_i'); the ct Z_i' part is in C
+    # (the tyre's connection), the road enters through Q (Bq) and its rate Q' (Bqd)
     Bq = v.kt * u_tyre.T  # (8, 4)
+    Bqd = v.ct * u_tyre.T  # (8, 4), zero in the paper (ct = 0)
     Bf = u_susp.T.copy()  # (8, 4): +F on the body corner, -F on the wheel
 
     A = np.zeros((P, N_STATE, N_STATE))
@@ -179,10 +188,9 @@ def build_model(vehicle: Vehicle, designs: object) -> FullCarModel:
     B[vel] = Minv @ Bq
     G = np.zeros((N_STATE, 4))
     G[vel] = Minv @ Bf
-    if v.ct != 0.0:
-        raise NotImplementedError(
-            "tyre damping (vehicle.ct > 0) needs the road rate as an input; the paper neglects it (ct = 0)")
-    return FullCarModel(M=M, K=K, C=C, Bq=Bq, Bf=Bf, A=A, B=B, G=G, vehicle=v, designs=x)
+    Bd = np.zeros((N_STATE, 4))
+    Bd[vel] = Minv @ Bqd
+    return FullCarModel(M=M, K=K, C=C, Bq=Bq, Bf=Bf, A=A, B=B, G=G, vehicle=v, designs=x, Bqd=Bqd, Bd=Bd)
 
 
 # --------------------------------------------------------------------------

@@ -9,7 +9,6 @@ The paper's six design variables (its Table 2) are left/right symmetric:
 """
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
@@ -18,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from .errors import ConfigError, DesignError, ParameterError
+from .rules import require
 
 __all__ = [
     "Vehicle",
@@ -28,23 +28,14 @@ __all__ = [
     "PAPER_TABLE3",
     "design_matrix",
     "check_bounds",
+    "out_of_bounds",
+    "design_reasons",
     "load_params_file",
     "load_design",
+    "bounds_warning",
+    "yaml_loader",
     "vehicle_from_mapping",
 ]
-
-
-def _check_positive(name: str, value: Any, *, allow_zero: bool = False) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ParameterError(f"parameter {name!r} must be a number, got {value!r}") from None
-    if not math.isfinite(v):
-        raise ParameterError(f"parameter {name!r} must be finite, got {v!r}")
-    if v < 0 or (v == 0 and not allow_zero):
-        raise ParameterError(
-            f"parameter {name!r} must be {'non-negative' if allow_zero else 'positive'}, got {v!r}")
-    return v
 
 
 @dataclass(frozen=True)
@@ -92,18 +83,13 @@ class Vehicle:
 
     def __post_init__(self) -> None:
         for f in fields(self):
-            v = getattr(self, f.name)
-            allow_zero = f.name in ("ct", "xp", "yp")
-            if f.name in ("xp", "yp"):
-                try:
-                    fv = float(v)
-                except (TypeError, ValueError):
-                    raise ParameterError(f"parameter 'vehicle.{f.name}' must be a number, got {v!r}") from None
-                if not math.isfinite(fv):
-                    raise ParameterError(f"parameter 'vehicle.{f.name}' must be finite, got {fv!r}")
-                object.__setattr__(self, f.name, fv)
-                continue
-            object.__setattr__(self, f.name, _check_positive("vehicle." + f.name, v, allow_zero=allow_zero))
+            object.__setattr__(self, f.name, require("vehicle." + f.name, getattr(self, f.name)))
+        # the seat sits on the body: between the axles and within the track
+        for name, v, lo, hi, why in (("xp", self.xp, -self.b, self.a, "between the rear axle (-b) and the front axle (a)"),
+                                     ("yp", self.yp, -self.w, self.w, "within the half track W of the CG")):
+            if not lo <= v <= hi:
+                raise ParameterError(f"vehicle.{name} = {v!r} must be in [{lo:g}, {hi:g}] m "
+                                     f"(the seat is on the body: {why})")
 
     @property
     def wheelbase(self) -> float:
@@ -161,7 +147,7 @@ class Design:
 
     def __post_init__(self) -> None:
         for name in DESIGN_NAMES:
-            object.__setattr__(self, name, _check_positive("design." + name, getattr(self, name)))
+            object.__setattr__(self, name, require("design." + name, getattr(self, name)))
 
     def as_array(self) -> np.ndarray:
         """Design vector ``[kp, cp, kf, cf, kr, cr]``."""
@@ -265,6 +251,61 @@ def check_bounds(x: np.ndarray, bounds: Mapping[str, tuple[float, float]] = DESI
             raise DesignError(f"design {i}: {n} = {x[i, j]:g} {_DESIGN_UNITS[n]} is outside the bounds [{lo:g}, {hi:g}]")
 
 
+def out_of_bounds(x: np.ndarray, bounds: Mapping[str, tuple[float, float]] = DESIGN_BOUNDS) -> list[list[str]]:
+    """Per design, the names of the variables outside ``bounds`` (the paper's Table 2; inclusive)."""
+    x = np.asarray(x, dtype=float).reshape(-1, len(DESIGN_NAMES))
+    return [[n for j, n in enumerate(DESIGN_NAMES) if not bounds[n][0] <= row[j] <= bounds[n][1]] for row in x]
+
+
+def bounds_warning(x: np.ndarray, bounds: Mapping[str, tuple[float, float]] = DESIGN_BOUNDS) -> list[str]:
+    """One line per design variable outside the paper's Table 2 bounds (empty when all are inside)."""
+    x = np.asarray(x, dtype=float).reshape(-1, len(DESIGN_NAMES))
+    out = []
+    for i, names in enumerate(out_of_bounds(x, bounds)):
+        for n in names:
+            j = DESIGN_NAMES.index(n)
+            lo, hi = bounds[n]
+            out.append(f"{'' if len(x) == 1 else f'design {i}: '}design.{n} = {x[i, j]:g} {_DESIGN_UNITS[n]} is "
+                       f"outside the paper's Table 2 bounds [{lo:g}, {hi:g}]: evaluated, but not a candidate "
+                       "the optimiser would propose")
+    return out
+
+
+def design_reasons(x: np.ndarray) -> list[str | None]:
+    """Per design row, why it cannot be evaluated (a value outside the hard limits of
+    :data:`~susp_ros.core.rules.RULES`), or None."""
+    from .rules import reason
+    out: list[str | None] = []
+    for row in np.asarray(x, dtype=float).reshape(-1, len(DESIGN_NAMES)):
+        out.append(next((r for j, n in enumerate(DESIGN_NAMES) if (r := reason("design." + n, float(row[j])))),
+                        None))
+    return out
+
+
+def yaml_loader() -> Any:
+    """PyYAML's SafeLoader reading numbers as ROS does (YAML 1.2: ``1e5`` and ``1e+40`` are floats).
+
+    PyYAML follows YAML 1.1, where a float needs a dot (``1e5`` is the string "1e5"); rcl's
+    parameter parser, which reads the same files for the nodes, takes them as doubles.
+    """
+    import re
+
+    import yaml
+
+    class Loader(yaml.SafeLoader):
+        pass
+
+    Loader.add_implicit_resolver(
+        "tag:yaml.org,2002:float",
+        re.compile(r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
+                    |[-+]?(?:[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)
+                    |\.[0-9_]+(?:[eE][-+]?[0-9]+)?
+                    |[-+]?\.(?:inf|Inf|INF)
+                    |\.(?:nan|NaN|NAN))$""", re.X),
+        list("-+0123456789."))
+    return Loader
+
+
 def load_params_file(path: str | Path) -> dict[str, Any]:
     """Read a ROS 2 ``--params-file`` YAML and flatten its ``ros__parameters``.
 
@@ -284,7 +325,7 @@ def load_params_file(path: str | Path) -> dict[str, Any]:
     except OSError as exc:
         raise ConfigError(f"cannot read parameter file {str(p)!r}: {exc.strerror}") from None
     try:
-        data = yaml.safe_load(text)
+        data = yaml.load(text, Loader=yaml_loader())  # noqa: S506 - a SafeLoader subclass
     except yaml.YAMLError as exc:
         raise ConfigError(f"parameter file {str(p)!r} is not valid YAML: {exc}") from None
     if not isinstance(data, dict):

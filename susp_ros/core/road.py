@@ -67,6 +67,9 @@ __all__ = [
     "MeasuredRoad",
     "make_road",
     "sample_road",
+    "road_key_reason",
+    "road_keys",
+    "CSV_KEYS",
 ]
 
 DEFAULT_A: float = 1.524
@@ -204,8 +207,14 @@ class Road(ABC):
 
 
 def _corner_delays(tau: float, right_delay: float) -> np.ndarray:
-    """Delays of the four corners (FL, RL, FR, RR) relative to FL, s."""
-    return np.array([0.0, tau, right_delay, right_delay + tau])
+    """Delays of the four corners (FL, RL, FR, RR), s, none negative.
+
+    ``right_delay > 0``: the right wheels follow the left ones; ``right_delay < 0``: the right
+    side leads, so the *left* wheels reach the profile ``-right_delay`` later.  No wheel ever
+    meets the profile before ``start_time`` (the car starts at rest on a flat road).
+    """
+    left, right = max(0.0, -right_delay), max(0.0, right_delay)
+    return np.array([left, left + tau, right, right + tau])
 
 
 def _event_sample(t: Any, tau: float, right_delay: float,
@@ -249,7 +258,9 @@ class PaperDoubleDepression(Road):
         Q1(t) = 0                                    otherwise,   w = 2 pi V / lambda
 
     and ``Q2(t) = Q1(t - tau)`` with ``tau = (a + b) / V``,
-    ``Q3(t) = Q1(t - right_delay)``, ``Q4(t) = Q2(t - right_delay)``.
+    ``Q3(t) = Q1(t - right_delay)``, ``Q4(t) = Q2(t - right_delay)``.  A negative
+    ``right_delay`` means the right side leads: then ``Q3, Q4`` start at ``t0`` and
+    ``Q1, Q2`` are delayed by ``-right_delay`` instead (no wheel starts inside a wave).
 
     The paper calls the two waves "depressions" of depth ``h`` but prints the
     positive-elevation formula above; ``sign = +1`` (default) reproduces the
@@ -265,11 +276,12 @@ class PaperDoubleDepression(Road):
     speed : float
         Forward speed ``V``, m/s (paper: 20).
     right_delay : float
-        Delay of the right wheels relative to the left ones, s (paper: 0.2).
+        Delay of the right wheels relative to the left ones, s (paper: 0.2); negative: the
+        right wheels lead and the left ones follow by ``-right_delay``.
     a, b : float
         Distances from the centre of gravity to the front / rear axle, m.
     start_time : float
-        Time ``t0`` at which the front-left wheel enters the first wave, s.
+        Time ``t0`` (>= 0) at which the leading front wheel enters the first wave, s.
     sign : float
         +1 (printed formula, elevation up) or -1 (true depressions).
     """
@@ -291,7 +303,7 @@ class PaperDoubleDepression(Road):
             "right_delay": {"unit": "s"},
             "a": {"nonnegative": True, "unit": "m"},
             "b": {"nonnegative": True, "unit": "m"},
-            "start_time": {"unit": "s"},
+            "start_time": {"nonnegative": True, "unit": "s"},
             "sign": {},
         })
         if self.sign not in (1.0, -1.0):
@@ -310,7 +322,7 @@ class PaperDoubleDepression(Road):
     @property
     def duration_hint(self) -> float:
         return (self.start_time + 2.0 * self.wavelength / self.speed
-                + max(0.0, self.right_delay) + self.tau)
+                + abs(self.right_delay) + self.tau)
 
     def sample(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         period = self.wavelength / self.speed
@@ -345,7 +357,8 @@ class Bump(Road):
     start_time : float
         Time the front-left wheel reaches the bump, s.
     right_delay : float
-        Delay of the right wheels, s (0: both sides hit together).
+        Delay of the right wheels, s (0: both sides hit together; negative: the left wheels
+        follow by ``-right_delay``).
     a, b : float
         CG to front / rear axle distances, m.
     """
@@ -363,7 +376,7 @@ class Bump(Road):
             "height": {"unit": "m"},
             "length": {"positive": True, "unit": "m"},
             "speed": {"positive": True, "unit": "m/s"},
-            "start_time": {"unit": "s"},
+            "start_time": {"nonnegative": True, "unit": "s"},
             "right_delay": {"unit": "s"},
             "a": {"nonnegative": True, "unit": "m"},
             "b": {"nonnegative": True, "unit": "m"},
@@ -377,7 +390,7 @@ class Bump(Road):
     @property
     def duration_hint(self) -> float:
         return (self.start_time + self.length / self.speed
-                + max(0.0, self.right_delay) + self.tau)
+                + abs(self.right_delay) + self.tau)
 
     def sample(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         period = self.length / self.speed
@@ -412,7 +425,7 @@ class Pothole(Road):
             "depth": {"positive": True, "unit": "m"},
             "length": {"positive": True, "unit": "m"},
             "speed": {"positive": True, "unit": "m/s"},
-            "start_time": {"unit": "s"},
+            "start_time": {"nonnegative": True, "unit": "s"},
             "right_delay": {"unit": "s"},
             "a": {"nonnegative": True, "unit": "m"},
             "b": {"nonnegative": True, "unit": "m"},
@@ -482,7 +495,7 @@ class Step(Road):
         _normalise_floats(self, {
             "height": {"unit": "m"},
             "speed": {"positive": True, "unit": "m/s"},
-            "start_time": {"unit": "s"},
+            "start_time": {"nonnegative": True, "unit": "s"},
             "rise_length": {"nonnegative": True, "unit": "m"},
             "right_delay": {"unit": "s"},
             "a": {"nonnegative": True, "unit": "m"},
@@ -497,7 +510,7 @@ class Step(Road):
     @property
     def duration_hint(self) -> float:
         return (self.start_time + self.rise_length / self.speed
-                + max(0.0, self.right_delay) + self.tau)
+                + abs(self.right_delay) + self.tau)
 
     def _track(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         s = s - self.start_time
@@ -903,7 +916,7 @@ class MeasuredRoad(Road):
             "speed": {"positive": True, "unit": "m/s"},
             "a": {"nonnegative": True, "unit": "m"},
             "b": {"nonnegative": True, "unit": "m"},
-            "start_time": {"unit": "s"},
+            "start_time": {"nonnegative": True, "unit": "s"},
         })
         _choice("MeasuredRoad", "method", self.method, ("cubic", "linear"))
         _choice("MeasuredRoad", "outside", self.outside, ("zero", "hold"))
@@ -1174,6 +1187,64 @@ def make_road(spec: Mapping[str, Any], *, a: float = DEFAULT_A, b: float = DEFAU
             f"valid keys: type, {', '.join(names)}"
         )
     return factory(**params, a=a, b=b)
+
+
+#: keys of ``road.csv.*`` (the measured road read from a file)
+CSV_KEYS: tuple[str, ...] = ("path", "speed", "method", "outside", "start_time")
+
+
+def road_keys(kind: str) -> list[str]:
+    """Valid ``road.<kind>.<key>`` keys of a road type (``a``, ``b`` come from the vehicle)."""
+    if kind == "csv":
+        return list(CSV_KEYS)
+    return _parameters(_FACTORIES[kind])[0]
+
+
+def road_key_reason(name: str, value: Any) -> str | None:
+    """Why ``value`` is not acceptable for the flat road parameter ``name``, or None.
+
+    ``name`` is ``road.type`` or ``road.<type>.<key>``; an unknown or misplaced key
+    (``road.right_delay`` for ``road.paper.right_delay``, ``road.csv.foo``) is refused,
+    naming the valid keys.  A value is checked by the road class itself (its other
+    parameters at their defaults), so the words are the class's.  The nodes
+    (``road_profile``) and the command line use this one function.
+    """
+    types = ", ".join(_FACTORIES)
+    parts = name.split(".")
+    if name == "road.type":
+        if not isinstance(value, str) or value not in _FACTORIES:
+            return f"road.type = {value!r} must be one of {types}"
+        return None
+    if len(parts) != 3 or parts[0] != "road" or parts[1] not in _FACTORIES:
+        hint = ""
+        if len(parts) == 2:
+            owners = [k for k in _FACTORIES if parts[1] in road_keys(k)]
+            if owners:
+                hint = f" (did you mean {', '.join(f'road.{k}.{parts[1]}' for k in owners)}?)"
+        return (f"unknown parameter {name!r}: road keys are road.type and road.<type>.<key> with <type> one "
+                f"of {types}{hint}")
+    kind, key = parts[1], parts[2]
+    valid = road_keys(kind)
+    if key not in valid:
+        return f"unknown parameter {name!r}; valid keys for road type {kind!r}: " + \
+            ", ".join(f"road.{kind}.{k}" for k in valid)
+    try:
+        if kind == "csv":
+            if key == "path":
+                if not isinstance(value, str):
+                    return f"{name} = {value!r} must be a file path (a string)"
+                return None
+            MeasuredRoad(x=np.array([0.0, 1.0]), left=np.zeros(2), right=np.zeros(2), **{key: value})
+        else:
+            factory = _FACTORIES[kind]
+            base: dict[str, Any] = {"height": 0.05, "length": 5.0, "depth": 0.05}
+            _, required = _parameters(factory)
+            factory(**{k: base[k] for k in required if k != key}, **{key: value})
+    except ConfigError as exc:
+        return f"{name} = {value!r}: {exc}"
+    except TypeError as exc:  # a value of a type the class cannot take at all
+        return f"{name} = {value!r} has the wrong type ({exc})"
+    return None
 
 
 def sample_road(road: Road, duration: float, fs: float

@@ -42,6 +42,9 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from ..core.errors import ConfigError, SuspError
 from ..core.lqr import DEFAULT_LOG_WEIGHTS, WEIGHT_GROUPS
 from ..core.params import DESIGN_BOUNDS, DESIGN_NAMES, Design, Vehicle, load_params_file
+from ..core.params import yaml_loader
+from ..core.rules import LOG_WEIGHT_RULE, RULES
+from ..core.rules import reason as core_reason
 from ..rosenv import discovery_defaults
 
 __all__ = [
@@ -102,6 +105,8 @@ class ParamSpec:
     positive : reject values <= 0
     read_only : cannot be changed after start-up
     choices : allowed values for strings
+    core : validated by the core's rule of the same name (:func:`susp_ros.core.rules.reason`);
+        always so for ``vehicle.*``, ``design.*``, ``lqr.*`` and ``road.*``
     """
 
     name: str
@@ -112,9 +117,18 @@ class ParamSpec:
     positive: bool = False
     read_only: bool = False
     choices: tuple[str, ...] | None = None
+    core: bool = False
 
     def descriptor(self) -> ParameterDescriptor:
         d = ParameterDescriptor(name=self.name, description=self.description, read_only=self.read_only)
+        if self.core or self.name.startswith(_CORE_PREFIXES):
+            # no descriptor range: rclpy would refuse with its own words before :meth:`check` runs,
+            # and the core's words are the ones susp eval uses; the range is stated instead
+            rule = RULES.get(self.name)
+            d.type = _PARAM_TYPES.get(type(self.default), ParameterType.PARAMETER_NOT_SET)
+            d.additional_constraints = (f"{rule.describe()} (susp_ros.core.rules)" if rule is not None
+                                        else "checked by susp_ros.core.rules")
+            return d
         if isinstance(self.default, bool):
             d.type = ParameterType.PARAMETER_BOOL
         elif isinstance(self.default, int):
@@ -135,9 +149,15 @@ class ParamSpec:
         return d
 
     def check(self, value: Any) -> str | None:
-        """Reason why ``value`` is not acceptable, or None."""
+        """Reason why ``value`` is not acceptable, or None.
+
+        A parameter with a rule in the core (:data:`susp_ros.core.rules.RULES`, ``road.*``)
+        is answered by the core's one validator, with the words ``susp eval`` uses.
+        """
         if isinstance(self.default, bool):
             return None if isinstance(value, bool) else f"{self.name} must be a bool, got {value!r}"
+        if self.core or self.name.startswith(_CORE_PREFIXES):
+            return core_reason(self.name, value)
         if isinstance(self.default, int | float):
             if isinstance(value, bool) or not isinstance(value, int | float):
                 return f"{self.name} must be a number, got {value!r}"
@@ -154,38 +174,43 @@ class ParamSpec:
         return None
 
 
+def core_spec(name: str, default: Any, description: str, **kw: Any) -> ParamSpec:
+    """A :class:`ParamSpec` whose range is the core rule's (:data:`~susp_ros.core.rules.RULES`)."""
+    rule = RULES[name]
+    return ParamSpec(name, default, description, rule.lo, rule.hi, positive=rule.lo_open and rule.lo == 0.0,
+                     core=True, **kw)
+
+
+_PARAM_TYPES = {bool: ParameterType.PARAMETER_BOOL, int: ParameterType.PARAMETER_INTEGER,
+                float: ParameterType.PARAMETER_DOUBLE, str: ParameterType.PARAMETER_STRING}
+
+#: parameter families whose every member is validated by the core (the same words as ``susp eval``)
+_CORE_PREFIXES = ("vehicle.", "design.", "lqr.", "road.")
+
+
 def _vehicle_specs() -> list[ParamSpec]:
     v = Vehicle()
-    text = {
-        "mp": ("passenger seat mass Mp [kg]", 1.0, 1000.0), "m": ("sprung mass M [kg]", 100.0, 10000.0),
-        "m_front": ("unsprung mass per front wheel M1 = M3 [kg]", 1.0, 1000.0),
-        "m_rear": ("unsprung mass per rear wheel M2 = M4 [kg]", 1.0, 1000.0),
-        "ix": ("sprung-mass roll inertia Ix [kg m^2]", 10.0, 20000.0),
-        "iy": ("sprung-mass pitch inertia Iy [kg m^2]", 10.0, 50000.0),
-        "kt": ("tyre stiffness Kt [N/m]", 1e4, 5e6), "ct": ("tyre damping [N s/m] (paper: 0)", 0.0, 0.0),
-        "a": ("CG to front axle a [m]", 0.1, 5.0), "b": ("CG to rear axle b [m]", 0.1, 5.0),
-        "w": ("half track W [m] (track 2W)", 0.1, 2.0),
-        "xp": ("seat position ahead of the CG Xp [m]", -5.0, 5.0),
-        "yp": ("seat position right of the CG Yp [m]", -2.0, 2.0),
-    }
     out = []
-    for k, (d, lo, hi) in text.items():
-        out.append(ParamSpec(f"vehicle.{k}", float(getattr(v, k)), d, lo, hi, positive=k not in ("ct", "xp", "yp")))
+    for k, val in v.as_dict().items():
+        rule = RULES[f"vehicle.{k}"]
+        out.append(core_spec(f"vehicle.{k}", float(val), f"{rule.text} [{rule.unit}]"))
     return out
 
 
 VEHICLE_SPECS: list[ParamSpec] = _vehicle_specs()
 DESIGN_SPECS: list[ParamSpec] = [
-    ParamSpec(f"design.{n}", float(Design(98935, 615, 96861, 2460, 52310, 2281).as_dict()[n]),
-              Design.describe(n).replace("(", "[").replace(")", "]") + " (paper Table 2 bounds)",
-              DESIGN_BOUNDS[n][0], DESIGN_BOUNDS[n][1], positive=True)
+    core_spec(f"design.{n}", float(Design(98935, 615, 96861, 2460, 52310, 2281).as_dict()[n]),
+              Design.describe(n).replace("(", "[").replace(")", "]")
+              + f" (paper Table 2 bounds [{DESIGN_BOUNDS[n][0]:g}, {DESIGN_BOUNDS[n][1]:g}]: outside them a "
+              "design is evaluated and flagged)")
     for n in DESIGN_NAMES
 ]
 LQR_SPECS: list[ParamSpec] = [
     ParamSpec(f"lqr.log_weight.{g}", float(DEFAULT_LOG_WEIGHTS[g]),
-              f"log10 of the LQR state weight of {g} (states {list(WEIGHT_GROUPS[g])}) [-]", -6.0, 16.0)
+              f"log10 of the LQR state weight of {g} (states {list(WEIGHT_GROUPS[g])}) [-]",
+              LOG_WEIGHT_RULE.lo, LOG_WEIGHT_RULE.hi)
     for g in WEIGHT_GROUPS
-] + [ParamSpec("lqr.r", 1.0, "LQR control weight R = r I on forces in N [1/N^2]", 1e-12, 1e12, positive=True)]
+] + [core_spec("lqr.r", 1.0, "LQR control weight R = r I on forces in N [1/N^2]")]
 
 
 class IoLane:
@@ -412,7 +437,7 @@ def check_params_files(argv: Sequence[str], specs: Iterable[ParamSpec], node_nam
     for f in _params_files(argv):
         load_params_file(f)  # raises ConfigError naming the file
         with open(f) as fh:
-            data = yaml.safe_load(fh)
+            data = yaml.load(fh, Loader=yaml_loader())  # noqa: S506 - SafeLoader reading 1e5 as rcl does
         for section, body in data.items():
             own = section in (node_name, "/" + node_name)
             if not own and section not in ("/**", "**"):

@@ -41,7 +41,7 @@ from susp_interfaces.msg import Design as DesignMsg
 from susp_interfaces.msg import EpisodeResult, OptimizerProgress
 
 from ..core.errors import SuspError
-from ..core.params import DESIGN_NAMES
+from ..core.params import DESIGN_BOUNDS, DESIGN_NAMES
 from ..optim import EvaluationError, ProgressInfo, SearchSpace, TrialLog, run
 from ..optim.runner import METHODS
 from .common import (EPISODE_ACTION, TOPIC_OPT_PROGRESS, ParamSpec, SuspNode, progress_qos, result_qos, run_node,
@@ -55,7 +55,7 @@ SPECS: list[ParamSpec] = [
     ParamSpec("method", "ga", "search method", choices=METHODS),
     ParamSpec("mode", "passive", "suspension evaluated: passive or active (LQR)", choices=("passive", "active")),
     ParamSpec("seed", 0, "random seed; the same seed gives the same result [-]", 0, 2**31 - 1),
-    ParamSpec("budget", 800, "maximum number of evaluations [-]", 1, 10**9),
+    ParamSpec("budget", 2000, "maximum number of evaluations; default the paper's 40 x 50 [-]", 1, 10**9),
     ParamSpec("pop_size", 0, "population (GA, NSGA-II) or chains (SA); 0 = the method's default [-]", 0, 100000),
     ParamSpec("backend", "batch", "evaluation back-end", choices=("batch", "graph")),
     ParamSpec("evaluators", ["evaluator"], "evaluator node names served at /<name>/evaluate (batch back-end)"),
@@ -71,7 +71,10 @@ SPECS: list[ParamSpec] = [
     ParamSpec("exit_when_done", True, "shut the node down after the run"),
     ParamSpec("progress_subscribers", 0, "wait (max 10 s) for this many /optimizer/progress subscribers [-]",
               0, 1000),
-]
+] + [ParamSpec(f"bounds.{n}.{end}", float(DESIGN_BOUNDS[n][k]),
+               f"{end} bound of design variable {n} searched (default: the paper's Table 2) "
+               f"[{'N/m' if n.startswith('k') else 'N s/m'}]", 0.0, 1e10, positive=True, read_only=True)
+     for n in DESIGN_NAMES for k, end in enumerate(("lower", "upper"))]
 
 
 def _wait(fut: Any, timeout: float) -> bool:
@@ -91,7 +94,8 @@ class OptimizerNode(SuspNode):
         self._pub_best = self.create_publisher(EpisodeResult, TOPIC_BEST, result_qos())
         p = self.snapshot()
         self._p = p
-        self._space = SearchSpace.default(with_lqr=bool(p["with_lqr"]))
+        self._space = SearchSpace.default(with_lqr=bool(p["with_lqr"]), design_bounds={
+            n: (float(p[f"bounds.{n}.lower"]), float(p[f"bounds.{n}.upper"])) for n in DESIGN_NAMES})
         self._batch_id = 0
         self._episode_id = 0
         self._dead: set[str] = set()

@@ -51,8 +51,12 @@ def _road_specs() -> list[ParamSpec]:
     specs = [ParamSpec("road.type", "paper", "road profile kind: paper, bump, pothole, step, iso8608, csv",
                        choices=(*_TYPES, "csv")),
              ParamSpec("road.csv.path", "", "measured profile CSV with columns x (m), left, right (m) or z"),
-             ParamSpec("road.csv.speed", 20.0, "vehicle speed over the measured profile [m/s]", 0.1, 100.0,
-                       positive=True),
+             ParamSpec("road.csv.speed", 20.0, "vehicle speed over the measured profile [m/s]"),
+             ParamSpec("road.csv.method", "cubic", "interpolation of the measured profile: cubic or linear",
+                       choices=("cubic", "linear")),
+             ParamSpec("road.csv.outside", "zero", "elevation outside the record: zero or hold",
+                       choices=("zero", "hold")),
+             ParamSpec("road.csv.start_time", 0.0, "time the front axle reaches the record's first x (>= 0) [s]"),
              ParamSpec("vehicle.a", 1.524, "CG to front axle a [m]", 0.1, 5.0, positive=True),
              ParamSpec("vehicle.b", 1.156, "CG to rear axle b [m]", 0.1, 5.0, positive=True),
              ParamSpec("lookahead", 200, "road samples published ahead of the clock [steps]", 1, 100000),
@@ -68,6 +72,7 @@ def _road_specs() -> list[ParamSpec]:
             if f.name == "seed":
                 default = int(default or 0)
             unit = _UNITS.get(f.name, "-")
+            # validated by road_key_reason (the road class itself), as susp eval does
             specs.append(ParamSpec(f"road.{kind}.{f.name}", default, f"{cls.__name__} {f.name} [{unit}]"))
     return specs
 

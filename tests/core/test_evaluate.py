@@ -100,9 +100,9 @@ def test_modal_equals_stepper(designs, mode):
 
 def test_modal_method_refuses_non_lti_loop(designs):
     with pytest.raises(ParameterError, match="modal"):
-        evaluate(designs[:1], EpisodeConfig(mode="active", duration=0.5, controller_rate=100.0), method="modal")
+        evaluate(designs[:1], EpisodeConfig(mode="active", duration=1.0, controller_rate=100.0), method="modal")
     with pytest.raises(ParameterError, match="modal"):
-        evaluate(designs[:1], EpisodeConfig(mode="active", duration=0.5, force_limit=100.0), method="modal")
+        evaluate(designs[:1], EpisodeConfig(mode="active", duration=1.0, force_limit=100.0), method="modal")
 
 
 # ---------------------------------------------------------------------------
@@ -362,7 +362,7 @@ ISSUE_KEYS = {"seat_wrms", "body_wrms", "seat_acc_max", "body_acc_max", "seat_di
 #: extras the command adds on top (ISO 2631-1 values, degrees, ride frequencies, bookkeeping)
 EXTRA_KEYS = {"pitch_max_deg", "roll_max_deg", "front_ride_freq_hz", "rear_ride_freq_hz", "seat_mtvv",
               "seat_vdv", "seat_crest_factor", "body_mtvv", "body_vdv", "tyre_load_ratio_max", "mode", "error",
-              "design_name"}
+              "design_name", "out_of_bounds"}
 CORNER4 = {"travel_max", "wheel_disp_max", "tyre_defl_max", "actuator_force_max", "tyre_load_ratio_max"}
 
 
@@ -439,7 +439,7 @@ def test_non_physical_design_variable(name, value):
     x = PAPER_DESIGNS["paper-ga-passive"].as_array()[None].repeat(3, axis=0)
     x[2, DESIGN_NAMES.index(name)] = value
     with pytest.raises(DesignError, match=f"design 2: {name}"):
-        evaluate(x, EpisodeConfig(duration=0.1))  # nothing half-computed: it raises
+        evaluate(x, EpisodeConfig(duration=1.0))  # nothing half-computed: it raises
 
 
 def test_design_array_shape():
@@ -509,8 +509,8 @@ def test_plant_rate_not_multiple_of_controller_rate(fs, rate):
 
 @pytest.mark.parametrize("kw, match", [
     (dict(mode="semi"), "mode"), (dict(duration=0.0), "duration"), (dict(duration=float("nan")), "duration"),
-    (dict(fs=-1.0), "fs"), (dict(force_limit=0.0), "force_limit"), (dict(force_limit=float("inf")), "force_limit"),
-    (dict(lqr_r=0.0), "lqr_r"),
+    (dict(fs=-1.0), "rate"), (dict(force_limit=0.0), "force_limit"), (dict(force_limit=float("inf")), "force_limit"),
+    (dict(lqr_r=0.0), "lqr.r"), (dict(duration=0.0005), "duration"), (dict(duration=0.999), "duration"),
 ])
 def test_bad_episode_config(kw, match):
     with pytest.raises(ParameterError, match=match):

@@ -29,7 +29,7 @@ def test_core_imports_no_ros():
         # exercise the lazy imports too (python-control inside lqr, yaml inside params)
         + "from susp_ros.core.evaluate import evaluate, EpisodeConfig\n"
         + "from susp_ros.core.params import PAPER_DESIGNS\n"
-        + "evaluate(PAPER_DESIGNS['paper-ga-active'], EpisodeConfig(mode='active', duration=0.05))\n"
+        + "evaluate(PAPER_DESIGNS['paper-ga-active'], EpisodeConfig(mode='active', duration=1.0))\n"
         + f"prefixes = {ROS_PREFIXES!r}\n"
         + "bad = sorted(m for m in sys.modules if m.split('.')[0] in prefixes or m.startswith(prefixes[:5]))\n"
         + "assert not bad, bad\n"

@@ -99,8 +99,8 @@ def test_external_subscriber_sees_every_state_in_order(graph):
 def test_parameters_rejected_with_reason_and_change_takes_effect(graph):
     design = PAPER_DESIGNS["paper-ga-passive"]
     graph.set_design(design, "passive")
-    # out of the Table 2 range, NaN, non-positive: rejected with a reason, node alive
-    for bad in (1.0e6, math.nan, -5.0, 0.0):
+    # beyond the hard limits (core.rules), NaN, non-positive: rejected with a reason, node alive
+    for bad in (1.0e40, math.nan, -5.0, 0.0):
         (ok, reason), = graph.set_parameters("plant", {"design.kf": bad})
         assert not ok and reason, bad
     (ok, reason), = graph.set_parameters("plant", {"vehicle.m": math.inf})

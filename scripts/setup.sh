@@ -73,7 +73,7 @@ if ! fresh package "$h" || [ ! -x "$VENV/lib/susp_ros/plant" ] || [ ! -x "$VENV/
 from susp_ros.core.evaluate import EpisodeConfig, evaluate
 from susp_ros.core.params import PAPER_DESIGNS
 for par in (True, False):
-    evaluate(list(PAPER_DESIGNS.values()), EpisodeConfig(duration=0.1), parallel=par)
+    evaluate(list(PAPER_DESIGNS.values()), EpisodeConfig(duration=1.0), parallel=par)
 WARM
   mark package "$h"
 fi

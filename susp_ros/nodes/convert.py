@@ -13,7 +13,7 @@ from susp_interfaces.msg import Vehicle as VehicleMsg
 
 from ..core.metrics import CORNER_KEYS, G_COUNT, METRIC_KEYS
 from ..core.model import OUT
-from ..core.params import DESIGN_NAMES, Design, Vehicle
+from ..core.params import DESIGN_NAMES, Design, Vehicle, out_of_bounds
 
 __all__ = ["design_to_msg", "design_from_msg", "vehicle_to_msg", "vehicle_from_msg", "result_to_msg",
            "result_from_msg", "stamp", "stamp_to_sec", "fill_state", "failed_result"]
@@ -78,6 +78,7 @@ def result_from_msg(m: EpisodeResult) -> dict[str, Any]:
     r["objective"] = float(m.objective)
     r["feasible"] = bool(m.feasible)
     r["design"] = {n: float(getattr(m.design, n)) for n in DESIGN_NAMES}
+    r["out_of_bounds"] = out_of_bounds([r["design"][n] for n in DESIGN_NAMES])[0]  # as BatchResult.one
     r["mode"] = m.mode
     r["error"] = None if m.success else (m.message or "episode failed")
     r["episode_id"] = int(m.episode_id)

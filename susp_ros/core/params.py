@@ -274,11 +274,16 @@ def bounds_warning(x: np.ndarray, bounds: Mapping[str, tuple[float, float]] = DE
 def design_reasons(x: np.ndarray) -> list[str | None]:
     """Per design row, why it cannot be evaluated (a value outside the hard limits of
     :data:`~susp_ros.core.rules.RULES`), or None."""
-    from .rules import reason
-    out: list[str | None] = []
-    for row in np.asarray(x, dtype=float).reshape(-1, len(DESIGN_NAMES)):
-        out.append(next((r for j, n in enumerate(DESIGN_NAMES) if (r := reason("design." + n, float(row[j])))),
-                        None))
+    from .rules import RULES, reason
+    x = np.asarray(x, dtype=float).reshape(-1, len(DESIGN_NAMES))
+    rules = [RULES["design." + n] for n in DESIGN_NAMES]
+    lo = np.array([r.lo for r in rules])
+    hi = np.array([r.hi for r in rules])
+    with np.errstate(invalid="ignore"):
+        ok = np.all((x > lo) & (x <= hi), axis=1)  # the rules are (0, hi]; NaN fails
+    out: list[str | None] = [None] * len(x)
+    for i in np.where(~ok)[0]:  # the words only for the few that fail
+        out[i] = next(r for j, n in enumerate(DESIGN_NAMES) if (r := reason("design." + n, float(x[i, j]))))
     return out
 
 

@@ -53,7 +53,8 @@ def test_out_of_range_override_gives_one_line_and_exit_2(node):
     assert "Traceback" not in p.stderr + p.stdout
     err = _lines(p.stderr)
     assert len(err) == 1, p.stderr
-    assert err[0].startswith(f"{node}: error: ") and spec.name in err[0] and "outside" in err[0], err[0]
+    # one line naming the node, the parameter, the value and the rule (the one validator's words)
+    assert err[0].startswith(f"{node}: error: ") and spec.name in err[0] and text in err[0], err[0]
 
 
 @pytest.mark.parametrize("node,rule,expect", [

@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from . import lqr as lqr_mod
+from .control import ControlLaw, law_params, make_law
 from .discretize import discretize
 from .errors import ParameterError
 from .metrics import (CORNER_KEYS, DIVERGED, FAILED_OBJECTIVE, METRIC_KEYS, NEEDED_OUTPUTS,
@@ -40,8 +41,10 @@ class EpisodeConfig:
     road : Road (default: the paper's double depression)
     duration : float, episode length (s), default 10
     fs : float, plant rate (Hz), default 1000
-    mode : "passive" or "active"
-    controller_rate : float, LQR update rate (Hz), must divide fs; default 1000
+    mode : "passive" or "active" (every law of :mod:`~susp_ros.core.control`, semi-active included)
+    controller : str, the control law of an active episode (:data:`~susp_ros.core.control.LAWS`), default "lqr"
+    controller_params : ((name, value), ...) the law's parameters (others take their defaults)
+    controller_rate : float, controller update rate (Hz), must divide fs; default 1000
     force_limit : float or None, actuator force limit (N), default None
     lqr_log_weights : (16,) log10 diagonal of the LQR state weight
     lqr_r : float, control weight (1/N^2 scale), default 1
@@ -53,6 +56,8 @@ class EpisodeConfig:
     duration: float = 10.0
     fs: float = 1000.0
     mode: str = "passive"
+    controller: str = "lqr"
+    controller_params: tuple[tuple[str, float], ...] = ()
     controller_rate: float = 1000.0
     force_limit: float | None = None
     lqr_log_weights: tuple[float, ...] = tuple(lqr_mod.log_weights())
@@ -74,6 +79,14 @@ class EpisodeConfig:
                 f"controller_rate {self.controller_rate!r} Hz must divide the plant rate {self.fs!r} Hz")
         if self.road is None:
             object.__setattr__(self, "road", PaperDoubleDepression(a=self.vehicle.a, b=self.vehicle.b))
+        params = law_params(self.controller, dict(self.controller_params))  # raises on a bad law or value
+        given = {k for k, _ in self.controller_params}
+        object.__setattr__(self, "controller_params", tuple((k, params[k]) for k in params if k in given))
+
+    @property
+    def law_params(self) -> dict[str, float]:
+        """Every parameter of the law (defaults filled in)."""
+        return law_params(self.controller, dict(self.controller_params))
 
     @property
     def controller_every(self) -> int:
@@ -97,6 +110,8 @@ class BatchResult:
     mode: str
     metrics: dict[str, np.ndarray]
     errors: list[str | None]
+    #: per design {"name": law, "params": {...}} of an active episode, else None
+    controllers: list[dict[str, Any] | None] | None = None
 
     def __len__(self) -> int:
         return int(self.designs.shape[0])
@@ -114,6 +129,8 @@ class BatchResult:
         out["feasible"] = bool(m["feasible"][p])
         out["design"] = {n: float(self.designs[p, j]) for j, n in enumerate(DESIGN_NAMES)}
         out["mode"] = self.mode
+        if self.controllers is not None and self.controllers[p] is not None:
+            out["controller"] = self.controllers[p]
         out["error"] = self.errors[p]
         return out
 
@@ -127,15 +144,18 @@ def _road_samples(cfg: EpisodeConfig) -> np.ndarray:
 
 
 def evaluate(designs: Design | Sequence[Design] | np.ndarray, cfg: EpisodeConfig | None = None, *,
-             lqr_log_weights: np.ndarray | None = None, chunk: int = 256,
-             method: str = "auto", parallel: bool = True) -> BatchResult:
+             lqr_log_weights: np.ndarray | None = None, law_values: Mapping[str, Any] | None = None,
+             chunk: int = 256, method: str = "auto", parallel: bool = True) -> BatchResult:
     """Evaluate a population of designs on one episode configuration.
 
     Parameters
     ----------
     designs : Design, sequence of Design, or array (P, 6)
     cfg : EpisodeConfig (default: the paper's passive episode)
-    lqr_log_weights : optional (P, 16) per-design LQR log10 weights (active)
+    lqr_log_weights : optional (P, 16) per-design LQR log10 weights (active, law lqr)
+    law_values : optional name -> (P,) per-design parameters of ``cfg.controller`` (they override
+        ``cfg.controller_params``); a semi-active law replaces the designs' ``cf``, ``cr`` by ``c_min``
+        (:meth:`~susp_ros.core.control.ControlLaw.plant_designs`) and the result reports the replaced design
     chunk : designs simulated together (memory ~ chunk * 40 outputs * 2000 samples on the numpy path)
     method : "auto" (modal where exact, stepper otherwise), "modal", "modal-numpy" or "stepper".
         "modal" uses the fused compiled kernel (:func:`~susp_ros.core.simulate.fused_modal_metrics`)
@@ -156,19 +176,39 @@ def evaluate(designs: Design | Sequence[Design] | np.ndarray, cfg: EpisodeConfig
     metrics: dict[str, np.ndarray] = {}
     errors: list[str | None] = [None] * P
     parts: list[dict[str, np.ndarray]] = []
+    lv = {k: np.broadcast_to(np.asarray(v, dtype=float), (P,)) for k, v in (law_values or {}).items()}
+    controllers: list[dict[str, Any] | None] | None = None if cfg.mode != "active" else []
+    plant = x.copy()
     for c0 in range(0, P, chunk):
         sl = slice(c0, min(P, c0 + chunk))
         lw = None if lqr_log_weights is None else np.asarray(lqr_log_weights, dtype=float)[sl]
-        r, errs = _evaluate_chunk(x[sl], cfg, q, lw, method, parallel)
+        law = None
+        if cfg.mode == "active":
+            vals: dict[str, Any] = dict(cfg.controller_params)
+            vals.update({k: v[sl] for k, v in lv.items()})
+            law = _law_without_gain(cfg, sl.stop - sl.start, vals)
+            plant[sl] = law.plant_designs(x[sl])
+            assert controllers is not None
+            controllers += [law.describe(p) for p in range(law.size)] if law.params else \
+                [{"name": law.name, "params": {}}] * (sl.stop - sl.start)
+        r, errs = _evaluate_chunk(plant[sl], cfg, q, lw, method, parallel, law)
         parts.append(r)
         errors[sl] = errs
     for k in parts[0]:
         metrics[k] = np.concatenate([p[k] for p in parts])
-    return BatchResult(designs=x, mode=cfg.mode, metrics=metrics, errors=errors)
+    return BatchResult(designs=plant, mode=cfg.mode, metrics=metrics, errors=errors, controllers=controllers)
+
+
+def _law_without_gain(cfg: EpisodeConfig, P: int, vals: Mapping[str, Any]) -> ControlLaw:
+    """The episode's law for P designs; for lqr a placeholder whose gain the chunk designs."""
+    if cfg.controller == "lqr":
+        return make_law("lqr", cfg.vehicle, P, vals, lqr_gain=np.zeros((P, 4, 16)))
+    return make_law(cfg.controller, cfg.vehicle, P, vals)
 
 
 def _evaluate_chunk(x: np.ndarray, cfg: EpisodeConfig, q: np.ndarray, lw: np.ndarray | None,
-                    method: str, parallel: bool = True) -> tuple[dict[str, np.ndarray], list[str | None]]:
+                    method: str, parallel: bool = True,
+                    law: ControlLaw | None = None) -> tuple[dict[str, np.ndarray], list[str | None]]:
     model = build_model(cfg.vehicle, x)
     P = model.size
     dt = 1.0 / cfg.fs
@@ -178,26 +218,33 @@ def _evaluate_chunk(x: np.ndarray, cfg: EpisodeConfig, q: np.ndarray, lw: np.nda
     Cx, Dq, Df = Cx[:, rows], Dq[:, rows], Df[:, rows]
     errors: list[str | None] = [None] * P
     K = None
+    nonlinear = None
     if cfg.mode == "active":
-        weights = np.asarray(cfg.lqr_log_weights) if lw is None else lw
-        K, errors = lqr_mod.lqr_gains(model.A, model.G, weights, cfg.lqr_r)
+        if law is None or law.name == "lqr":
+            weights = np.asarray(cfg.lqr_log_weights) if lw is None else lw
+            K, errors = lqr_mod.lqr_gains(model.A, model.G, weights, cfg.lqr_r)
+        elif law.linear:
+            K = law.K
+        else:
+            nonlinear = law.force
     failed = np.array([e is not None for e in errors])
     if K is not None:
         K = np.where(failed[:, None, None], 0.0, K)
     acc = EpisodeAccumulator(P, cfg.fs)
-    lti = cfg.controller_every == 1 and cfg.force_limit is None
+    lti = cfg.controller_every == 1 and cfg.force_limit is None and nonlinear is None
     if method not in ("auto", "modal", "modal-numpy", "stepper"):
         raise ParameterError(f"method must be auto, modal, modal-numpy or stepper, got {method!r}")
     use_modal = method in ("modal", "modal-numpy") or (method == "auto" and lti)
     if method in ("modal", "modal-numpy") and not lti:
-        raise ParameterError("the modal method needs the controller at the plant rate and no force limit")
+        raise ParameterError("the modal method needs a linear law (not semi_skyhook) at the plant rate "
+                             "and no force limit")
     redo = np.ones(P, dtype=bool)
     if use_modal and HAVE_FUSED and method != "modal-numpy":
-        ok, ymax, stats, fin = fused_modal_metrics(
+        ok, ymax, stats, fin, fstats = fused_modal_metrics(
             disc, q, K, Cx, Dq, Df, force_rows=acc.force_rows, skip_rows=acc.jerk_rows,
             acc_rows=acc.acc_rows, jerk_rows=acc.jerk_rows, sos=acc.filter_sos, fs=cfg.fs, nt=acc.window,
-            diverged=DIVERGED, parallel=parallel)
-        acc.set_totals(ymax, stats, fin, samples=q.shape[0])
+            diverged=DIVERGED, parallel=parallel, rate_rows=acc.rate_rows)
+        acc.set_totals(ymax, stats, fin, samples=q.shape[0], force=fstats)
         redo = ~ok
     elif use_modal:
         Cprev = None if K is None else -(Df @ K)
@@ -207,7 +254,13 @@ def _evaluate_chunk(x: np.ndarray, cfg: EpisodeConfig, q: np.ndarray, lw: np.nda
     if redo.any():
         idx = np.where(redo)[0]
         sub = _subset(disc, idx)
-        ctrl = Controller(K=None if K is None else K[idx], every=cfg.controller_every, limit=cfg.force_limit)
+        sub_law = None
+        if nonlinear is not None:
+            assert law is not None
+            lsub = _law_subset(law, idx)
+            sub_law = lsub.force
+        ctrl = Controller(K=None if K is None else K[idx], every=cfg.controller_every, limit=cfg.force_limit,
+                          law=sub_law)
         sub_acc = EpisodeAccumulator(len(idx), cfg.fs)
         with np.errstate(over="ignore", invalid="ignore"):
             for k0, X, F in stepper_response(sub, q, ctrl):
@@ -234,8 +287,14 @@ def _subset(disc: Any, idx: np.ndarray) -> Any:
 
 
 def _merge(acc: EpisodeAccumulator, sub: EpisodeAccumulator, idx: np.ndarray) -> None:
-    for name in ("_max", "_sum2", "_sum4", "_peak", "_run_max", "_finite"):
+    for name in ("_max", "_sum2", "_sum4", "_peak", "_run_max", "_finite", "_force"):
         getattr(acc, name)[idx] = getattr(sub, name)
+
+
+def _law_subset(law: ControlLaw, idx: np.ndarray) -> ControlLaw:
+    from dataclasses import replace
+    return replace(law, params={k: v[idx] for k, v in law.params.items()},
+                   K=None if law.K is None else law.K[idx])
 
 
 def evaluate_one(design: Design, cfg: EpisodeConfig | None = None, **kw: Any) -> dict[str, Any]:
@@ -261,14 +320,22 @@ def time_histories(design: Design, cfg: EpisodeConfig | None = None) -> tuple[np
     from .model import OUTPUT_NAMES
 
     cfg = cfg or EpisodeConfig()
-    model = build_model(cfg.vehicle, [design])
+    x = design_matrix([design])
+    law = None
+    if cfg.mode == "active":
+        law = _law_without_gain(cfg, 1, dict(cfg.controller_params))
+        x = law.plant_designs(x)
+    model = build_model(cfg.vehicle, x)
     disc = discretize(model.A, model.B, model.G, 1.0 / cfg.fs)
     Cx, Dq, Df = output_matrices(model)
     t, q, _ = sample_road(cfg.road, cfg.duration, cfg.fs)
-    K = None
-    if cfg.mode == "active":
+    ctrl = Controller(every=cfg.controller_every, limit=cfg.force_limit)
+    if law is not None and law.name == "lqr":
         K = lqr_mod.lqr_gain(model.A[0], model.G, np.asarray(cfg.lqr_log_weights), cfg.lqr_r)[None]
-    ctrl = Controller(K=K, every=cfg.controller_every, limit=cfg.force_limit)
+        ctrl = Controller(K=K, every=cfg.controller_every, limit=cfg.force_limit)
+    elif law is not None:
+        ctrl = Controller(K=law.K, every=cfg.controller_every, limit=cfg.force_limit,
+                          law=None if law.linear else law.force)
     xs, fs_ = [], []
     for _, X, F in stepper_response(disc, q, ctrl):
         xs.append(X[0])

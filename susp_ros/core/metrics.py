@@ -17,6 +17,12 @@ Definitions (every signal sampled at the plant rate, samples k = 0..N):
   ``wheel_disp_max[i]`` ("road holding" in the paper): max |Z_i|;
   ``tyre_defl_max[i]``: max |Z_i - Q_i|;
   ``tyre_load_ratio_max[i]``: max Kt |Z_i - Q_i| / static wheel load.
+* ``actuator_force_max[i]`` / ``actuator_force_rms[i]``: max |F_i| and RMS of F_i
+  over the samples, F_i being the force acting over the step that ends at the sample
+  (N; 0 in passive episodes).
+* ``actuator_power_mean[i]`` / ``actuator_power_max[i]``: mean and max over the
+  samples of the mechanical power |F_i (zb_i' - zw_i')| (W), with the
+  suspension's extension rate at the sample (``travel_rate_i``).
 * ``natural_freq_hz``: damped frequency of the lowest body (bounce/pitch)
   mode of the passive suspension (see :func:`body_mode_frequency`).
 * ``front_ride_freq_hz`` / ``rear_ride_freq_hz``: ride frequencies of a
@@ -71,6 +77,7 @@ METRIC_KEYS: tuple[str, ...] = (
 #: per-corner metrics, arrays of 4 in corner order FL, RL, FR, RR
 CORNER_KEYS: tuple[str, ...] = (
     "travel_max", "wheel_disp_max", "tyre_defl_max", "tyre_load_ratio_max", "actuator_force_max",
+    "actuator_force_rms", "actuator_power_mean", "actuator_power_max",
 )
 
 _G = 9.80665
@@ -79,12 +86,15 @@ _MAXED = (
      "seat_jerk", "body_jerk"]
     + [f"travel_{i}" for i in range(1, 5)] + [f"wheel_disp_{i}" for i in range(1, 5)]
     + [f"tyre_defl_{i}" for i in range(1, 5)] + [f"force_{i}" for i in range(1, 5)]
+    + [f"travel_rate_{i}" for i in range(1, 5)]
 )
 #: output rows the accumulator needs, in this order
 NEEDED_OUTPUTS: tuple[int, ...] = tuple(OUT[n] for n in _MAXED)
 _ROW = {n: i for i, n in enumerate(_MAXED)}
 _ACC_ROWS = [_ROW["seat_acc"], _ROW["body_acc"]]
 _JERK_ROWS = [_ROW["seat_jerk"], _ROW["body_jerk"]]
+_FORCE_ROWS = [_ROW[f"force_{i}"] for i in range(1, 5)]
+_RATE_ROWS = [_ROW[f"travel_rate_{i}"] for i in range(1, 5)]
 
 
 @dataclass(frozen=True)
@@ -212,6 +222,7 @@ class EpisodeAccumulator:
     _n: int = field(init=False, default=0)
     _last_acc: np.ndarray = field(init=False, repr=False)
     _finite: np.ndarray = field(init=False, repr=False)
+    _force: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         self._filt = iso2631.WeightingFilter("Wk", self.fs, shape=(self.P, 2))
@@ -228,6 +239,8 @@ class EpisodeAccumulator:
         self._run_max = np.zeros((self.P, 2))
         self._finite = np.ones(self.P, dtype=bool)
         self._last_acc = np.zeros((self.P, 2))
+        # per corner: sum F^2, sum |F v|, max |F v|
+        self._force = np.zeros((self.P, 12))
 
     @property
     def samples(self) -> int:
@@ -269,6 +282,11 @@ class EpisodeAccumulator:
         self._sum2 += a2.sum(axis=2)
         self._sum4 += (a2 * a2).sum(axis=2)
         self._window(a2)
+        f = y[:, _FORCE_ROWS, :]
+        pw = np.abs(f * y[:, _RATE_ROWS, :])
+        self._force[:, 0:4] += (f * f).sum(axis=2)
+        self._force[:, 4:8] += pw.sum(axis=2)
+        np.maximum(self._force[:, 8:12], pw.max(axis=2), out=self._force[:, 8:12])
         self._n += nb
 
     def _window(self, a2: np.ndarray) -> None:
@@ -312,7 +330,12 @@ class EpisodeAccumulator:
     @property
     def force_rows(self) -> list[int]:
         """Rows of the actuator forces F1..F4."""
-        return [_ROW[f"force_{i}"] for i in range(1, 5)]
+        return list(_FORCE_ROWS)
+
+    @property
+    def rate_rows(self) -> list[int]:
+        """Rows of the suspension extension rates (for the actuator power)."""
+        return list(_RATE_ROWS)
 
     @property
     def filter_sos(self) -> np.ndarray:
@@ -324,14 +347,17 @@ class EpisodeAccumulator:
         """Samples of the MTVV running-RMS window."""
         return self._nt
 
-    def set_totals(self, ymax: np.ndarray, stats: np.ndarray, finite: np.ndarray, samples: int) -> None:
+    def set_totals(self, ymax: np.ndarray, stats: np.ndarray, finite: np.ndarray, samples: int,
+                   force: np.ndarray | None = None) -> None:
         """Take the totals of a whole episode computed elsewhere (the fused kernel).
 
         ``ymax`` (P, rows) max |y| (jerk rows: max |jerk|); ``stats`` (P, 8): sums of
         squares and of fourth powers of the weighted seat/body accelerations, their
-        peaks, and their largest running window sums of squares.  Only :meth:`result`
-        may follow (the streaming state is not set).
+        peaks, and their largest running window sums of squares; ``force`` (P, 12) per
+        corner sum F^2, sum |F v| and max |F v| (None: zeros, a passive episode).
+        Only :meth:`result` may follow (the streaming state is not set).
         """
+        self._force = np.zeros((ymax.shape[0], 12)) if force is None else np.array(force, dtype=float)
         self._max = np.array(ymax, dtype=float)
         self._sum2 = stats[:, 0:2].copy()
         self._sum4 = stats[:, 2:4].copy()
@@ -369,6 +395,9 @@ class EpisodeAccumulator:
         r["wheel_disp_max"] = mx[:, [_ROW[f"wheel_disp_{i}"] for i in range(1, 5)]]
         r["tyre_defl_max"] = mx[:, [_ROW[f"tyre_defl_{i}"] for i in range(1, 5)]]
         r["actuator_force_max"] = mx[:, [_ROW[f"force_{i}"] for i in range(1, 5)]]
+        r["actuator_force_rms"] = np.sqrt(self._force[:, 0:4] / n)
+        r["actuator_power_mean"] = self._force[:, 4:8] / n
+        r["actuator_power_max"] = self._force[:, 8:12].copy()
         r["tyre_load_ratio_max"] = r["tyre_defl_max"] * model.vehicle.kt / static_wheel_loads(model)
         r["natural_freq_hz"] = body_mode_frequency(model)
         r["front_ride_freq_hz"], r["rear_ride_freq_hz"] = ride_frequencies(model)

@@ -199,6 +199,7 @@ OUTPUT_NAMES: tuple[str, ...] = (
     *(f"tyre_defl_{i}" for i in range(1, 5)),
     *(f"road_{i}" for i in range(1, 5)),
     *(f"force_{i}" for i in range(1, 5)),
+    *(f"travel_rate_{i}" for i in range(1, 5)),
 )
 OUT = {n: i for i, n in enumerate(OUTPUT_NAMES)}
 
@@ -255,6 +256,11 @@ def output_matrices(model: FullCarModel) -> tuple[np.ndarray, np.ndarray, np.nda
         Cx[:, o, 2 * _TH] = -x
         Cx[:, o, 2 * _PHI] = y
         Cx[:, o, 2 * w] = -1.0
+        o = OUT[f"travel_rate_{i + 1}"]  # extension rate zb_i' - zw_i' (m/s)
+        Cx[:, o, 2 * _Z + 1] = 1.0
+        Cx[:, o, 2 * _TH + 1] = -x
+        Cx[:, o, 2 * _PHI + 1] = y
+        Cx[:, o, 2 * w + 1] = -1.0
         o = OUT[f"tyre_defl_{i + 1}"]
         Cx[:, o, 2 * w] = 1.0
         Dq[:, o, i] = -1.0

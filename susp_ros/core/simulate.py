@@ -34,30 +34,39 @@ __all__ = ["Controller", "Stepper", "HAVE_FUSED", "fused_modal_metrics", "modal_
 
 @dataclass(frozen=True)
 class Controller:
-    """Full-state feedback F = -K x, held for ``every`` plant steps, clipped to +-limit.
+    """A control law held for ``every`` plant steps, clipped to +-limit.
+
+    Either full-state feedback F = -K x (``K``), or any law ``law(x) -> F``
+    (P, 16) -> (P, 4) (the semi-active dampers of :mod:`susp_ros.core.control`).
 
     Attributes
     ----------
-    K : (P, 4, 16) gains (N per state unit); None for passive.
+    K : (P, 4, 16) gains (N per state unit); None for passive or a law.
     every : int
         Controller period in plant steps (plant rate / controller rate).
     limit : float or None
         Force limit per actuator (N), None = unlimited.
+    law : callable or None
+        Unclipped forces (P, 4) of states (P, 16); used instead of ``K``.
     """
 
     K: np.ndarray | None = None
     every: int = 1
     limit: float | None = None
+    law: Callable[[np.ndarray], np.ndarray] | None = None
 
     @property
     def active(self) -> bool:
-        return self.K is not None
+        return self.K is not None or self.law is not None
 
     def force(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Forces (P, 4) for states x (P, 16) and whether each design saturated (P,)."""
-        if self.K is None:
+        if self.law is not None:
+            f = self.law(x)
+        elif self.K is None:
             return np.zeros((x.shape[0], 4)), np.zeros(x.shape[0], dtype=bool)
-        f = -np.einsum("pij,pj->pi", self.K, x)
+        else:
+            f = -np.einsum("pij,pj->pi", self.K, x)
         if self.limit is None:
             return f, np.zeros(x.shape[0], dtype=bool)
         sat = np.any(np.abs(f) > self.limit, axis=1)
@@ -382,7 +391,7 @@ _FUSED_BLOCK = 512
 
 
 def _fused_kernel(t00, t01, t10, t11, BmT, QQb, Qb, CaugT, DfA, nf, slot, acc_cols, jerk_slots,
-                  sos, fs, nt, n1, diverged, out_max, out_stats, out_fin):  # pragma: no cover - compiled
+                  sos, fs, nt, n1, diverged, out_max, out_stats, out_fin, rate_cols, out_force):  # pragma: no cover - compiled
     """One design after another (``prange``): the whole episode, block by block, time-major.
 
     Per design p and time block (rows = samples): modal inputs
@@ -398,7 +407,9 @@ def _fused_kernel(t00, t01, t10, t11, BmT, QQb, Qb, CaugT, DfA, nf, slot, acc_co
     fourth powers, peaks, and the running sum of squares over ``nt`` samples
     (a cumulative sum and a ring of its last ``nt`` values) for MTVV.
     out_stats[p] = [sum2 (2), sum4 (2), peak (2), max window sum (2)];
-    out_fin[p] = every |y| < diverged and the state finite.
+    out_fin[p] = every |y| < diverged and the state finite;
+    out_force[p] (active, ``nf`` = 4) = per corner [sum F^2 (4), sum |F v| (4), max |F v| (4)]
+    with v the extension rate in column ``rate_cols[c]``.
     """
     P, h = t00.shape
     n = 2 * h
@@ -418,6 +429,9 @@ def _fused_kernel(t00, t01, t10, t11, BmT, QQb, Qb, CaugT, DfA, nf, slot, acc_co
         za = np.zeros(h)
         zb = np.zeros(h)
         fprev = np.zeros(max(nf, 1))
+        fsum = np.zeros(max(nf, 1))
+        psum = np.zeros(max(nf, 1))
+        pmax = np.zeros(max(nf, 1))
         ring = np.zeros((2, nt))
         mx = np.zeros(r)
         # filter states (section, 2 values) of the two signals, and the running sums
@@ -461,8 +475,14 @@ def _fused_kernel(t00, t01, t10, t11, BmT, QQb, Qb, CaugT, DfA, nf, slot, acc_co
                             Y[j, i] += DfA[p, i, ci] * f
                     for ci in range(nf):
                         t = Y[j, nprim + ci]
-                        Y[j, nprim + ci] = fprev[ci]
+                        f = fprev[ci]
+                        Y[j, nprim + ci] = f
                         fprev[ci] = t
+                        fsum[ci] += f * f
+                        pw = abs(f * Y[j, rate_cols[ci]])
+                        psum[ci] += pw
+                        if pw > pmax[ci]:
+                            pmax[ci] = pw
             for j in range(ln):
                 for i in range(r):
                     mx[i] = max(mx[i], abs(Y[j, i]))  # NaN is caught by the state check below
@@ -556,6 +576,10 @@ def _fused_kernel(t00, t01, t10, t11, BmT, QQb, Qb, CaugT, DfA, nf, slot, acc_co
         out_stats[p, 6] = wma
         out_stats[p, 7] = wmb
         out_fin[p] = ok
+        for ci in range(nf):
+            out_force[p, ci] = fsum[ci]
+            out_force[p, nf + ci] = psum[ci]
+            out_force[p, 2 * nf + ci] = pmax[ci]
 
 
 def _kernel(parallel: bool) -> Callable[..., None]:
@@ -578,8 +602,9 @@ def _kernel(parallel: bool) -> Callable[..., None]:
 def fused_modal_metrics(disc: DiscreteModel, q: np.ndarray, K: np.ndarray | None, C: np.ndarray,
                         Dq: np.ndarray, Df: np.ndarray, *, force_rows: Sequence[int], skip_rows: Sequence[int],
                         acc_rows: Sequence[int], jerk_rows: Sequence[int], sos: np.ndarray, fs: float,
-                        nt: int, diverged: float, parallel: bool = True,
-                        block: int = _FUSED_BLOCK) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+                        nt: int, diverged: float, parallel: bool = True, rate_rows: Sequence[int] = (),
+                        block: int = _FUSED_BLOCK) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray,
+                                                            np.ndarray]:
     """Simulate the LTI closed loop and accumulate the episode metrics in one compiled pass.
 
     Same response as :func:`modal_response` (modal coordinates, per-sample
@@ -599,6 +624,8 @@ def fused_modal_metrics(disc: DiscreteModel, q: np.ndarray, K: np.ndarray | None
     sos : Wk second-order sections;  fs : Hz;  nt : samples of the MTVV window
     diverged : |y| at or above which (or NaN) a design counts as diverged
     parallel : designs on all numba threads (else one thread)
+    rate_rows : the rows of the suspension extension rates (actuator power); not computed
+        in a passive episode (their max is left 0 there)
 
     Returns
     -------
@@ -607,6 +634,7 @@ def fused_modal_metrics(disc: DiscreteModel, q: np.ndarray, K: np.ndarray | None
     stats : (P, 8) sum of squares (seat, body), sum of fourth powers, peak
         |weighted|, largest running window sum of squares
     finite : (P,) no output reached ``diverged`` or NaN
+    force : (P, 12) per corner sum F^2, sum |F v|, max |F v| (zeros when passive)
     """
     Phi = disc.Phi if K is None else disc.Phi - disc.Gd @ K
     V, Vinv, D, ok = modal_blocks(Phi)
@@ -625,7 +653,7 @@ def fused_modal_metrics(disc: DiscreteModel, q: np.ndarray, K: np.ndarray | None
     Qb = np.ascontiguousarray(qpad[:-1].reshape(nblk, block, m))
     active = K is not None
     frows = list(force_rows) if active else []
-    skip = set(skip_rows) | (set() if active else set(force_rows))
+    skip = set(skip_rows) | (set() if active else set(force_rows) | set(rate_rows))
     prim = [i for i in range(r) if i not in skip and i not in frows]
     parts = [np.concatenate([C[:, prim] @ V, Dq[:, prim]], axis=2)]
     if active:
@@ -635,6 +663,10 @@ def fused_modal_metrics(disc: DiscreteModel, q: np.ndarray, K: np.ndarray | None
     order = prim + frows
     slot = np.array(order, dtype=np.int64)
     acc_i = np.array([order.index(i) for i in acc_rows], dtype=np.int64)
+    if active and len(rate_rows) != len(frows):
+        raise ValueError("an active episode needs one extension-rate row per force row (actuator power)")
+    rate_i = np.array([order.index(i) for i in rate_rows] if active else [0], dtype=np.int64)
+    fstats = np.zeros((P, 12))
     t00, t01, t10, t11 = (np.ascontiguousarray(D[:, :, i, j]) for i in (0, 1) for j in (0, 1))
     sos = np.asarray(sos, dtype=float)
     if sos.shape[0] > 4:
@@ -648,5 +680,5 @@ def fused_modal_metrics(disc: DiscreteModel, q: np.ndarray, K: np.ndarray | None
     kern = _kernel(bool(parallel))
     kern(t00, t01, t10, t11, BmT, QQb, Qb, CaugT, DfA, len(frows), slot, acc_i,
          np.array(list(jerk_rows), dtype=np.int64), sos4, float(fs), int(nt), int(n1), float(diverged),
-         ymax, stats, fin)
-    return ok, ymax, stats, fin
+         ymax, stats, fin, rate_i, fstats)
+    return ok, ymax, stats, fin, fstats

@@ -12,7 +12,7 @@ from .core.params import load_params_file, vehicle_from_mapping
 from .core.road import make_road
 
 __all__ = ["add_episode_arguments", "episode_config_from_args", "episode_config_from_flat", "config_dir",
-           "road_from_flat"]
+           "road_from_flat", "add_controller_arguments", "controller_from_args"]
 
 
 def config_dir() -> Path:
@@ -37,6 +37,47 @@ def add_episode_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--force-limit", type=float, default=None, help="actuator force limit (N), default none")
     p.add_argument("--params-file", action="append", default=[], metavar="YAML",
                    help="ROS parameter file(s) with vehicle.*, road.*, lqr.* keys (may repeat)")
+    add_controller_arguments(p)
+
+
+def add_controller_arguments(p: argparse.ArgumentParser) -> None:
+    """``--controller NAME`` and repeatable ``--controller-param KEY=VALUE`` (``eval`` and ``sim``)."""
+    from .core.control import LAWS
+    p.add_argument("--controller", choices=LAWS, default=None,
+                   help="control law of the active episode (implies --mode active; default lqr)")
+    p.add_argument("--controller-param", action="append", default=[], metavar="KEY=VALUE",
+                   help="a parameter of the law, e.g. c_sky=3000 (N s/m; may repeat; see docs/core.md)")
+
+
+def controller_from_args(args: argparse.Namespace) -> tuple[str | None, dict[str, float]]:
+    """(law or None, validated parameters given) from ``--controller`` / ``--controller-param``.
+
+    Raises
+    ------
+    ConfigError
+        A malformed KEY=VALUE, a parameter without ``--controller``, or ``--controller`` with ``--mode passive``.
+    ParameterError
+        An unknown parameter of the law or a value out of its range.
+    """
+    from .core.control import law_params
+
+    law = getattr(args, "controller", None)
+    given: dict[str, float] = {}
+    for item in getattr(args, "controller_param", []) or []:
+        key, sep, val = str(item).partition("=")
+        if not sep or not key.strip():
+            raise ConfigError(f"--controller-param expects KEY=VALUE, got {item!r}")
+        try:
+            given[key.strip()] = float(val)
+        except ValueError:
+            raise ConfigError(f"--controller-param {key.strip()}: {val!r} is not a number") from None
+    if given and law is None:
+        raise ConfigError("--controller-param needs --controller NAME")
+    if law is not None:
+        if getattr(args, "mode", None) == "passive":
+            raise ConfigError(f"--controller {law} runs an active episode; drop --mode passive")
+        law_params(law, given)  # raises ParameterError naming the bad key or value
+    return law, given
 
 
 #: node-level parameters that may appear in a shared parameter file; the CLI takes them from its flags
@@ -91,7 +132,9 @@ def episode_config_from_args(args: argparse.Namespace) -> EpisodeConfig:
     flat: dict[str, Any] = {}
     for f in args.params_file:
         flat.update(load_params_file(f))
-    mode = args.mode or ("active" if "active" in str(getattr(args, "design", "")) else "passive")
+    law, given = controller_from_args(args)
+    mode = args.mode or ("active" if law or "active" in str(getattr(args, "design", "")) else "passive")
     flat.pop("mode", None)
     return episode_config_from_flat(flat, mode=mode, duration=args.duration, fs=args.rate,
-                                    controller_rate=args.controller_rate, force_limit=args.force_limit)
+                                    controller_rate=args.controller_rate, force_limit=args.force_limit,
+                                    controller=law or "lqr", controller_params=tuple(given.items()))

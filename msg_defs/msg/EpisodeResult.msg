@@ -32,6 +32,9 @@ float64 front_ride_freq_hz      # front corner ride frequency (Hz), used by g17
 float64 rear_ride_freq_hz       # rear corner ride frequency (Hz), used by g17
 float64[4] tyre_load_ratio_max  # max dynamic tyre load / static wheel load per corner (-)
 float64[4] actuator_force_max   # max |actuator force| per corner (N)
+float64[4] actuator_force_rms   # RMS actuator force per corner (N)
+float64[4] actuator_power_mean  # mean mechanical power |F_i (zb_i' - zw_i')| per corner (W)
+float64[4] actuator_power_max   # peak mechanical power |F_i (zb_i' - zw_i')| per corner (W)
 float64 seat_mtvv               # ISO 2631-1 MTVV of the weighted seat acceleration, 1 s (m/s^2)
 float64 seat_vdv                # ISO 2631-1 vibration dose value, seat (m/s^1.75)
 float64 seat_crest_factor       # peak / RMS of the weighted seat acceleration (-)

@@ -25,6 +25,10 @@ def register(sub: Any) -> None:
     p.add_argument("--backend", choices=("batch", "graph"), default="batch")
     p.add_argument("--evaluators", type=int, default=2, help="evaluator processes for the batch back-end")
     p.add_argument("--with-lqr", action="store_true", help="also optimise the LQR weights (active)")
+    p.add_argument("--controller", default=None, metavar="NAME",
+                   help="control law (lqr, skyhook, groundhook, hybrid, semi_skyhook; implies --mode active); "
+                        "a law other than lqr has its parameters optimised with the six design variables "
+                        "(bounds in docs/core.md)")
     p.add_argument("--duration", type=float, default=10.0, help="episode duration (s)")
     p.add_argument("--log", default=None, help="trial log to write (JSON lines; default: a temporary file)")
     p.add_argument("--resume", metavar="LOG", default=None, help="continue the run recorded in LOG")
@@ -34,7 +38,8 @@ def register(sub: Any) -> None:
 
 
 def optimize(method: str, mode: str, seed: int, budget: int | None = None, *, backend: str = "batch",
-             evaluators: int = 2, pop_size: int = 0, with_lqr: bool = False, duration: float = 10.0,
+             evaluators: int = 2, pop_size: int = 0, with_lqr: bool = False, controller: str = "lqr",
+             duration: float = 10.0,
              log: str | None = None, resume: str | None = None, log_dir: str | Path | None = None,
              progress: Any = None, timeout: float = 3600.0) -> dict[str, Any]:
     """Run one optimisation through the nodes; return the optimizer's JSON summary.
@@ -55,6 +60,8 @@ def optimize(method: str, mode: str, seed: int, budget: int | None = None, *, ba
     from ..rosenv import NodeProcess
 
     # everything that can be checked here is checked before any process starts
+    from ..optim.problem import SearchSpace
+    SearchSpace.default(with_lqr=with_lqr, controller=controller if mode == "active" else None)  # raises
     if resume:
         if not Path(resume).exists():
             raise ConfigError(f"trial log {resume!r} to resume does not exist")
@@ -89,7 +96,7 @@ def optimize(method: str, mode: str, seed: int, budget: int | None = None, *, ba
             log = f"results/optimize/trials_{method}_{mode}_seed{seed}_{stamp}.jsonl"
         tl = str(Path(resume or log).resolve())
         params = {"method": method, "mode": mode, "seed": seed, "budget": budget or 800, "pop_size": pop_size,
-                  "backend": backend, "with_lqr": with_lqr, "trial_log": tl, "resume": bool(resume),
+                  "backend": backend, "with_lqr": with_lqr, "controller": controller, "trial_log": tl, "resume": bool(resume),
                   "result_file": str(result_file), "episode_duration": duration, "progress_subscribers": 1}
         for k, v in params.items():
             extra += ["-p", f"{k}:={json.dumps(v) if isinstance(v, bool) else v}"]
@@ -132,21 +139,23 @@ def _start_client(g: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     bar = _Bar(quiet=args.json)
-    s = optimize(args.method, args.mode, args.seed, args.budget, backend=args.backend, evaluators=args.evaluators,
-                 pop_size=args.pop_size, with_lqr=args.with_lqr, duration=args.duration, log=args.log,
+    mode = "active" if args.controller else args.mode
+    s = optimize(args.method, mode, args.seed, args.budget, backend=args.backend, evaluators=args.evaluators,
+                 pop_size=args.pop_size, with_lqr=args.with_lqr, controller=args.controller or "lqr",
+                 duration=args.duration, log=args.log,
                  resume=args.resume, progress=bar)
     bar.close()
     best = dict(s["best"])
     best["optimization"] = {k: s[k] for k in ("method", "seed", "budget", "pop_size", "n_evals", "n_new",
                                               "n_replayed", "wall_time_s", "feasible_any", "backend",
-                                              "trial_log") if k in s}
+                                              "trial_log", "controller") if k in s}
     if args.out:
         Path(args.out).write_text(json.dumps(s, indent=1))
     if args.json:
         print(json.dumps(best, indent=2))
     else:
         from .eval_cmd import format_table
-        best.setdefault("mode", args.mode)
+        best.setdefault("mode", mode)
         print(format_table(best))
         o = best["optimization"]
         print(f"  {o['method']} seed {o['seed']}: {o['n_evals']} evaluations in {o['wall_time_s']:.1f} s "

@@ -30,6 +30,8 @@ def register(sub: Any) -> None:
     p.add_argument("--episode-id", type=int, default=1)
     p.add_argument("--log-dir", default=None, help="keep each node's log here")
     p.add_argument("--json", action="store_true", help="print one JSON object")
+    from ..config import add_controller_arguments
+    add_controller_arguments(p)
     p.set_defaults(func=run)
 
 
@@ -38,10 +40,24 @@ def run(args: argparse.Namespace) -> int:
     from ..graph import Graph, design_params_file
     from .eval_cmd import format_table
 
+    from ..config import controller_from_args
+    from ..core.control import law_params, plant_designs
+    from ..core.params import Design
+
     design, label = load_design(args.design)
-    mode = args.mode or ("active" if "active" in label else "passive")
+    law, given = controller_from_args(args)
+    mode = args.mode or ("active" if law or "active" in label else "passive")
+    controller = None
+    extra: dict[str, dict[str, Any]] = {"plant": {"realtime": bool(args.realtime),
+                                                  "rate_factor": float(args.rate_factor)}}
+    if mode == "active":
+        name = law or "lqr"
+        params = law_params(name, given)
+        controller = {"name": name, "params": params}
+        # a semi-active law replaces the plant's dampers (core.control: cf = cr = c_min)
+        design = Design(*plant_designs(name, design.as_array()[None], params)[0])
+        extra["controller"] = {"law": name, **{f"{name}.{k}": v for k, v in params.items()}}
     with tempfile.TemporaryDirectory(prefix="susp_sim_") as tmp:
-        extra = {"plant": {"realtime": bool(args.realtime), "rate_factor": float(args.rate_factor)}}
         dfile = design_params_file(design, mode, Path(tmp) / "design.yaml", extra)
         t0 = time.monotonic()
         with Graph(params_files=[*args.params_file, dfile], log_dir=args.log_dir, record_dir=args.record) as g:
@@ -53,6 +69,8 @@ def run(args: argparse.Namespace) -> int:
     if not args.json:
         print(file=sys.stderr)
     r["design_name"] = label
+    if controller is not None:
+        r["controller"] = controller
     r["wall_time_s"] = wall
     if args.json:
         print(json.dumps(r, indent=2))

@@ -59,7 +59,7 @@ from .model import N_STATE, corner_positions
 from .params import DESIGN_NAMES, Vehicle
 
 __all__ = ["LAWS", "LawParam", "LAW_PARAMS", "ControlLaw", "make_law", "corner_velocity_rows",
-           "law_params", "OPT_BOUNDS"]
+           "law_params", "OPT_BOUNDS", "plant_designs"]
 
 #: every law by name
 LAWS: tuple[str, ...] = ("lqr", "skyhook", "groundhook", "hybrid", "semi_skyhook")
@@ -219,6 +219,13 @@ class ControlLaw:
     def describe(self, p: int = 0) -> dict[str, Any]:
         """JSON-ready ``{"name": ..., "params": {...}}`` of design p."""
         return {"name": self.name, "params": {k: float(v[p]) for k, v in self.params.items()}}
+
+
+def plant_designs(name: str, designs: np.ndarray, params: Mapping[str, Any] | None = None) -> np.ndarray:
+    """The designs (P, 6) the plant simulates under law ``name`` (see :meth:`ControlLaw.plant_designs`)."""
+    x = np.atleast_2d(np.asarray(designs, dtype=float))
+    return make_law(name, Vehicle(), x.shape[0], params,
+                    lqr_gain=np.zeros((x.shape[0], 4, N_STATE)) if name == "lqr" else None).plant_designs(x)
 
 
 def make_law(name: str, vehicle: Vehicle, P: int = 1, params: Mapping[str, Any] | None = None,

@@ -1,4 +1,13 @@
-"""``controller`` node: LQR full-state feedback at a fixed rate (active episodes).
+"""``controller`` node: a control law at a fixed rate (active episodes).
+
+Parameter ``law`` picks one of :data:`susp_ros.core.control.LAWS` (``lqr``,
+``skyhook``, ``groundhook``, ``hybrid``, ``semi_skyhook``); each law's own
+parameters are ``<law>.<name>`` (e.g. ``skyhook.c_sky``, N s/m), the LQR's
+``lqr.*``.  The forces come from the core's law (:mod:`susp_ros.core.control`),
+the same code the batch evaluator runs; the vehicle and design are the
+reset request's (the plant's).  ``semi_skyhook`` replaces the plant's
+suspension dampers: it refuses a reset whose design's ``cf`` or ``cr`` is not
+its ``c_min`` (``susp sim`` and the optimiser set them so).
 
 In a passive episode it publishes nothing: the plant applies no force and its
 ``/vehicle_state`` says so (``actuator_force`` = 0).
@@ -6,7 +15,7 @@ In a passive episode it publishes nothing: the plant applies no force and its
 Every ``plant_rate / rate`` samples (``rate`` parameter, default 1 kHz; it
 must divide the plant rate) it answers the ``/vehicle_state`` sample k of the
 current episode with an ``/actuator_command`` stamped with the state's stamp
-and step: F = -K x, clipped to ``force_limit`` (N, 0 = none).  The plant holds
+and step: the law's force, clipped to ``force_limit`` (N, 0 = none).  The plant holds
 it (zero-order hold) until the next one; the reset response tells the plant
 how many steps that is (``command_every``).
 
@@ -18,11 +27,14 @@ optimiser sets both); a mismatch refuses the reset with the differing key.
 """
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from susp_interfaces.msg import ActuatorCommand, VehicleState
 from susp_interfaces.srv import ResetEpisode
 
 from ..core import lqr as lqr_mod
+from ..core.control import LAW_PARAMS, LAWS, make_law
 from ..core.errors import SuspError
 from ..core.model import build_model
 from ..core.params import DESIGN_NAMES
@@ -42,10 +54,15 @@ from .common import (
     run_node,
     wait_matched,
 )
-from .convert import design_from_msg
+from .convert import design_from_msg, vehicle_from_msg
 
 NODE = "controller"
-SPECS: list[ParamSpec] = VEHICLE_SPECS + DESIGN_SPECS + LQR_SPECS + [
+#: ``law`` and every law's parameters, with unit and range (core.control.LAW_PARAMS)
+LAW_SPECS: list[ParamSpec] = [ParamSpec("law", "lqr", "control law of active episodes", choices=LAWS)] + [
+    ParamSpec(f"{law}.{q.name}", float(q.default), f"{law}: {q.description} [{q.unit}]", q.lo, q.hi)
+    for law, qs in LAW_PARAMS.items() for q in qs
+]
+SPECS: list[ParamSpec] = VEHICLE_SPECS + DESIGN_SPECS + LQR_SPECS + LAW_SPECS + [
     ParamSpec("rate", 1000.0, "rate at which the force is recomputed [Hz]; must divide the plant rate", 1.0,
               100000.0, positive=True),
     ParamSpec("force_limit", 0.0, "actuator force limit per corner [N]; 0 = unlimited", 0.0, 1e7),
@@ -65,7 +82,7 @@ class ControllerNode(SuspNode):
         self._pub = self.lane.node.create_publisher(ActuatorCommand, TOPIC_COMMAND, lockstep_qos(depth))
         self.lane.subscribe(VehicleState, TOPIC_STATE, self.state_callback, lockstep_qos(depth))
         self.create_service(ResetEpisode, reset_service_name(NODE), self.reset_callback)
-        self._K: np.ndarray | None = None
+        self._law: Any = None
         self._episode: int | None = None
         self._every = 1
         self._n_steps = 0
@@ -94,11 +111,9 @@ class ControllerNode(SuspNode):
             self._every = int(round(ratio))
             self._limit = float(p["force_limit"])
             if req.mode == "active":
-                model = build_model(self.vehicle(), [design])
-                groups = {k[len("lqr.log_weight."):]: v for k, v in p.items() if k.startswith("lqr.log_weight.")}
-                self._K = lqr_mod.lqr_gain(model.A[0], model.G, lqr_mod.log_weights(groups), float(p["lqr.r"]))
+                self._law = self._build_law(p, design, vehicle_from_msg(req.vehicle))
             else:
-                self._K = None
+                self._law = None
         except SuspError as exc:
             resp.success, resp.message = False, str(exc)
             self._episode = None
@@ -110,6 +125,22 @@ class ControllerNode(SuspNode):
         resp.success = True
         resp.command_every = self._every
         return resp
+
+    @staticmethod
+    def _build_law(p: dict[str, Any], design: Any, vehicle: Any) -> Any:
+        """The core law of this episode for the plant's design and vehicle (raises SuspError)."""
+        name = str(p["law"])
+        params = {q.name: float(p[f"{name}.{q.name}"]) for q in LAW_PARAMS[name]}
+        if name == "lqr":
+            model = build_model(vehicle, [design])
+            groups = {k[len("lqr.log_weight."):]: v for k, v in p.items() if k.startswith("lqr.log_weight.")}
+            K = lqr_mod.lqr_gain(model.A[0], model.G, lqr_mod.log_weights(groups), float(p["lqr.r"]))
+            return make_law("lqr", vehicle, 1, lqr_gain=K[None])
+        law = make_law(name, vehicle, 1, params)
+        if name == "semi_skyhook" and not (design.cf == design.cr == params["c_min"]):
+            raise SuspError(f"semi_skyhook replaces the suspension dampers: the plant's cf ({design.cf:g}) and "
+                            f"cr ({design.cr:g}) must equal semi_skyhook.c_min ({params['c_min']:g} N s/m)")
+        return law
 
     def state_callback(self, msg: VehicleState) -> None:
         with self.lane.lock:
@@ -124,9 +155,9 @@ class ControllerNode(SuspNode):
             return
         if msg.step % self._every:
             return  # the plant holds the last command until the next update
-        if self._K is None:
+        if self._law is None:
             return  # passive: no actuator, nothing to command
-        f = -(self._K @ x)
+        f = self._law.force(x[None])[0]
         self._sat = False
         if self._limit > 0:
             self._sat = bool(np.any(np.abs(f) > self._limit))

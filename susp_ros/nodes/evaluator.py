@@ -1,7 +1,8 @@
 """``evaluator`` node: evaluates whole populations with the core's vectorised batch evaluator.
 
 Serves ``/<node name>/evaluate`` (``susp_interfaces/action/EvaluateDesigns``):
-a goal carries the designs (and optionally per-design LQR log weights), the
+a goal carries the designs (and optionally per-design LQR log weights, or the
+control law with per-design values of its parameters), the
 result one ``EpisodeResult`` per design, in order.  The episode is defined by
 the node's parameters (vehicle, road, LQR, duration, rate), the same files the
 graph nodes read, so batch and graph back-ends agree.  Several evaluator
@@ -43,7 +44,7 @@ class EvaluatorNode(SuspNode):
                                     execute_callback=self.execute_callback)
         self.get_logger().info(f"evaluator ready: action {self.get_fully_qualified_name()}/evaluate")
 
-    def episode_config(self, mode: str) -> EpisodeConfig:
+    def episode_config(self, mode: str, controller: str = "lqr") -> EpisodeConfig:
         from ..core.metrics import Limits
 
         p = self.snapshot()
@@ -53,6 +54,7 @@ class EvaluatorNode(SuspNode):
         from ..core.lqr import log_weights
         return EpisodeConfig(vehicle=vehicle, road=road_from_flat(p, vehicle.a, vehicle.b),
                              duration=float(p["duration"]), fs=float(p["rate"]), mode=mode,
+                             controller=controller or "lqr",
                              controller_rate=float(p["controller_rate"]), force_limit=lim if lim > 0 else None,
                              lqr_log_weights=tuple(log_weights(groups)), lqr_r=float(p["lqr.r"]),
                              limits=Limits(alpha=float(p["alpha"])))
@@ -62,12 +64,15 @@ class EvaluatorNode(SuspNode):
         n = len(g.designs)
         out = EvaluateDesigns.Result()
         try:
-            cfg = self.episode_config(g.mode)
+            cfg = self.episode_config(g.mode, g.controller)
             x = np.array([[getattr(d, k) for k in DESIGN_NAMES] for d in g.designs], dtype=float).reshape(n, 6)
             lw = None
             if len(g.lqr_log_weights):
                 lw = np.asarray(g.lqr_log_weights, dtype=float).reshape(n, 16)
-            res = evaluate(x, cfg, lqr_log_weights=lw, chunk=int(self.get_parameter("chunk").value))
+            names = list(g.controller_param_names)
+            vals = np.asarray(g.controller_param_values, dtype=float).reshape(n, len(names)) if names else None
+            law = {k: vals[:, j] for j, k in enumerate(names)} if vals is not None else None
+            res = evaluate(x, cfg, lqr_log_weights=lw, law_values=law, chunk=int(self.get_parameter("chunk").value))
         except (SuspError, ValueError) as exc:
             self.get_logger().error(f"batch {g.batch_id}: {exc}")
             goal_handle.abort()

@@ -40,6 +40,7 @@ from susp_interfaces.action import EvaluateDesigns, RunEpisode
 from susp_interfaces.msg import Design as DesignMsg
 from susp_interfaces.msg import EpisodeResult, OptimizerProgress
 
+from ..core.control import LAWS, plant_designs
 from ..core.errors import SuspError
 from ..core.params import DESIGN_NAMES
 from ..optim import EvaluationError, ProgressInfo, SearchSpace, TrialLog, run
@@ -60,6 +61,8 @@ SPECS: list[ParamSpec] = [
     ParamSpec("backend", "batch", "evaluation back-end", choices=("batch", "graph")),
     ParamSpec("evaluators", ["evaluator"], "evaluator node names served at /<name>/evaluate (batch back-end)"),
     ParamSpec("with_lqr", False, "also optimise the LQR log10 weights (active mode)"),
+    ParamSpec("controller", "lqr", "control law of the active mode; a law other than lqr has its parameters "
+              "optimised with the design (bounds: core.control.OPT_BOUNDS)", choices=LAWS),
     ParamSpec("trial_log", "", "JSON-lines trial log; empty = none"),
     ParamSpec("resume", False, "continue the run recorded in trial_log"),
     ParamSpec("result_file", "", "where the JSON summary is written; empty = none"),
@@ -91,7 +94,8 @@ class OptimizerNode(SuspNode):
         self._pub_best = self.create_publisher(EpisodeResult, TOPIC_BEST, result_qos())
         p = self.snapshot()
         self._p = p
-        self._space = SearchSpace.default(with_lqr=bool(p["with_lqr"]))
+        law = str(p["controller"]) if p["mode"] == "active" else None
+        self._space = SearchSpace.default(with_lqr=bool(p["with_lqr"]), controller=law)
         self._batch_id = 0
         self._episode_id = 0
         self._dead: set[str] = set()
@@ -123,6 +127,11 @@ class OptimizerNode(SuspNode):
                       progress=self._progress, pop_size=int(p["pop_size"]) or None, retries=int(p["retries"]))
             summary = res.as_dict()
             summary.update({"mode": p["mode"], "backend": p["backend"]})
+            if p["mode"] == "active":
+                lv = {k: float(v[0]) for k, v in self._space.law_values(res.best_x).items()}
+                summary["controller"] = {"name": p["controller"], "params": lv}
+                if isinstance(summary.get("best"), dict):
+                    summary["best"]["controller"] = summary["controller"]
             if p["result_file"]:
                 path = Path(p["result_file"])
                 path.parent.mkdir(parents=True, exist_ok=True)
@@ -183,6 +192,7 @@ class OptimizerNode(SuspNode):
     # ------------------------------------------------------------ batch
     def _evaluate_batch(self, X: np.ndarray) -> list[dict[str, Any]]:
         designs, lw = self._space.split_batch(X)
+        lv = self._space.law_values(X)
         n = designs.shape[0]
         live = [k for k in self._eval_clients if k not in self._dead] or list(self._eval_clients)
         chunks = np.array_split(np.arange(n), min(len(live), n))
@@ -190,7 +200,8 @@ class OptimizerNode(SuspNode):
         out: list[dict[str, Any] | None] = [None] * n
         timeout = float(self._p["eval_timeout"])
         for _attempt in range(len(self._eval_clients) + 1):
-            futs = {i: self._send(name, designs[idx], lw[idx] if self._space.with_lqr else None)
+            futs = {i: self._send(name, designs[idx], lw[idx] if self._space.with_lqr else None,
+                                  {k: v[idx] for k, v in lv.items()})
                     for i, (name, idx) in pending.items()}
             failed = {}
             t0 = time.monotonic()
@@ -198,7 +209,8 @@ class OptimizerNode(SuspNode):
                 name, idx = pending[i]
                 res = self._result_of(name, fut, max(0.1, timeout - (time.monotonic() - t0)),
                                       resend=lambda n=name, ix=idx: self._send(
-                                          n, designs[ix], lw[ix] if self._space.with_lqr else None))
+                                          n, designs[ix], lw[ix] if self._space.with_lqr else None,
+                                          {k: v[ix] for k, v in lv.items()}))
                 if res is None or len(res) != len(idx):
                     self._dead.add(name)
                     self.get_logger().warning(f"evaluator {name!r} did not answer batch {self._batch_id}; retrying")
@@ -230,12 +242,18 @@ class OptimizerNode(SuspNode):
                 return False
         return fut.done()
 
-    def _send(self, name: str, designs: np.ndarray, lw: np.ndarray | None) -> Any:
+    def _send(self, name: str, designs: np.ndarray, lw: np.ndarray | None,
+              law: dict[str, np.ndarray] | None = None) -> Any:
         self._batch_id += 1
         g = EvaluateDesigns.Goal(mode=self._p["mode"], batch_id=self._batch_id)
         g.designs = [DesignMsg(**{k: float(v) for k, v in zip(DESIGN_NAMES, d)}) for d in designs]
         if lw is not None:
             g.lqr_log_weights = np.asarray(lw, dtype=float).ravel().tolist()
+        if self._p["mode"] == "active":
+            g.controller = str(self._p["controller"])
+            if law is not None and len(law):
+                g.controller_param_names = list(law)
+                g.controller_param_values = np.stack([law[k] for k in law], axis=1).ravel().tolist()
         return self._eval_clients[name].send_goal_async(g)
 
     def _result_of(self, name: str, goal_fut: Any, timeout: float, resend: Any = None) -> list[dict[str, Any]] | None:
@@ -274,12 +292,20 @@ class OptimizerNode(SuspNode):
 
     def _evaluate_graph(self, X: np.ndarray) -> list[dict[str, Any]]:
         designs, lw = self._space.split_batch(X)
+        lv = self._space.law_values(X)
         out = []
         timeout = float(self._p["eval_timeout"])
+        active = self._p["mode"] == "active"
         for i in range(designs.shape[0]):
+            ctl: dict[str, Any] = {}
+            if active:  # the law and its parameters; a semi-active law replaces the plant's dampers
+                name = str(self._p["controller"])
+                vals = {k: float(v[i]) for k, v in lv.items()}
+                designs[i] = plant_designs(name, designs[i:i + 1], vals)[0]
+                ctl = {"law": name, **{f"{name}.{k}": v for k, v in vals.items()}}
             dv = {f"design.{n}": float(v) for n, v in zip(DESIGN_NAMES, designs[i])}
             self._set("plant", {**dv, "mode": self._p["mode"]})
-            ctl = dict(dv)
+            ctl.update(dv)
             if self._space.with_lqr:
                 from ..core.lqr import WEIGHT_GROUPS
                 for g, idx in WEIGHT_GROUPS.items():

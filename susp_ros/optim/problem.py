@@ -4,7 +4,9 @@ A :class:`SearchSpace` is the ordered list of optimised variables with their
 bounds: always the paper's six design variables (Table 2, SI units), and,
 with ``with_lqr=True``, the log10 LQR state weights of the groups in
 :data:`LQR_GROUPS` appended as ``lqr.<group>`` (dimensionless, log10 of the
-diagonal entries of Q; see :mod:`susp_ros.core.lqr`).
+diagonal entries of Q; see :mod:`susp_ros.core.lqr`), or, with
+``controller=<law>``, that law's parameters appended as ``ctrl.<name>``
+(bounds :data:`susp_ros.core.control.OPT_BOUNDS`, N s/m or -).
 
 An :data:`EvaluateFn` takes a population ``X`` of shape (P, n_var) in the
 space's order and returns P result dicts with (at least) the keys
@@ -24,6 +26,7 @@ from typing import Any
 
 import numpy as np
 
+from ..core.control import LAW_PARAMS, OPT_BOUNDS
 from ..core.errors import DesignError, ParameterError
 from ..core.lqr import WEIGHT_GROUPS, log_weights
 from ..core.params import DESIGN_BOUNDS, DESIGN_NAMES
@@ -38,7 +41,12 @@ __all__ = [
     "LQR_PREFIX",
     "LQR_LOG_RANGE",
     "REQUIRED_RESULT_KEYS",
+    "CTRL_PREFIX",
 ]
+
+#: Name prefix of control-law parameters in a space.
+CTRL_PREFIX = "ctrl."
+_LAW_PARAM = {p.name: p for ps in LAW_PARAMS.values() for p in ps}
 
 #: A population evaluator: X (P, n_var) -> P result dicts (see the module docstring).
 EvaluateFn = Callable[[np.ndarray], list[dict[str, Any]]]
@@ -91,14 +99,23 @@ class SearchSpace:
         if names[:len(DESIGN_NAMES)] != DESIGN_NAMES:
             raise DesignError(
                 f"a search space starts with the six design variables {DESIGN_NAMES} in this order, got {names}")
-        groups = [n[len(LQR_PREFIX):] for n in names[len(DESIGN_NAMES):]]
-        for n, grp in zip(names[len(DESIGN_NAMES):], groups):
-            if not n.startswith(LQR_PREFIX) or grp not in WEIGHT_GROUPS:
+        extra = names[len(DESIGN_NAMES):]
+        groups = [n[len(LQR_PREFIX):] for n in extra if n.startswith(LQR_PREFIX)]
+        ctrl = [n[len(CTRL_PREFIX):] for n in extra if n.startswith(CTRL_PREFIX)]
+        for n in extra:
+            ok = (n.startswith(LQR_PREFIX) and n[len(LQR_PREFIX):] in WEIGHT_GROUPS) or \
+                 (n.startswith(CTRL_PREFIX) and n[len(CTRL_PREFIX):] in _LAW_PARAM)
+            if not ok:
                 raise ParameterError(
                     f"unknown search variable {n!r}; after the design variables only "
-                    f"{', '.join(LQR_PREFIX + g for g in WEIGHT_GROUPS)} are allowed")
+                    f"{', '.join(LQR_PREFIX + g for g in WEIGHT_GROUPS)} or "
+                    f"{', '.join(CTRL_PREFIX + c for c in _LAW_PARAM)} are allowed")
         if len(set(groups)) != len(groups):
             raise ParameterError(f"search variables repeat an LQR group: {names}")
+        if len(set(ctrl)) != len(ctrl):
+            raise ParameterError(f"search variables repeat a controller parameter: {names}")
+        if groups and ctrl:
+            raise ParameterError("a search space optimises either LQR weights or a law's parameters, not both")
         lo = self._vector("lower", self.lower, len(names))
         hi = self._vector("upper", self.upper, len(names))
         for j, n in enumerate(names):
@@ -112,6 +129,10 @@ class SearchSpace:
                 if a <= 0:
                     raise err(f"bounds of {n!r} must be positive (a physical stiffness or damping), "
                               f"got lower {a:g}")
+            elif n.startswith(CTRL_PREFIX):
+                lp = _LAW_PARAM[n[len(CTRL_PREFIX):]]
+                if a < lp.lo or b > lp.hi:
+                    raise err(f"bounds of {n!r} must lie within [{lp.lo:g}, {lp.hi:g}] {lp.unit}, got [{a:g}, {b:g}]")
             elif a < LQR_LOG_RANGE[0] or b > LQR_LOG_RANGE[1]:
                 raise err(f"bounds of {n!r} must lie within the log10 weight range "
                           f"[{LQR_LOG_RANGE[0]:g}, {LQR_LOG_RANGE[1]:g}], got [{a:g}, {b:g}]")
@@ -134,7 +155,8 @@ class SearchSpace:
     @classmethod
     def default(cls, *, with_lqr: bool = False, lqr_groups: Sequence[str] = LQR_GROUPS,
                 lqr_bounds: tuple[float, float] | Mapping[str, tuple[float, float]] = LQR_BOUNDS,
-                design_bounds: Mapping[str, tuple[float, float]] | None = None) -> "SearchSpace":
+                design_bounds: Mapping[str, tuple[float, float]] | None = None,
+                controller: str | None = None) -> "SearchSpace":
         """The paper's space: Table 2 bounds, optionally followed by LQR log10 weights.
 
         Parameters
@@ -147,7 +169,15 @@ class SearchSpace:
             log10 bounds, default [6, 13] for every group.
         design_bounds : mapping name -> (lo, hi), optional
             Overrides of the Table 2 bounds for some design variables.
+        controller : str, optional
+            A law of :data:`~susp_ros.core.control.LAWS` other than lqr: append its
+            parameters as ``ctrl.<name>`` with :data:`~susp_ros.core.control.OPT_BOUNDS`.
         """
+        if controller is not None and controller != "lqr":
+            if with_lqr:
+                raise ParameterError("LQR weights are optimised only with the lqr law")
+            if controller not in OPT_BOUNDS:
+                raise ParameterError(f"unknown controller law {controller!r}; valid: lqr, {', '.join(OPT_BOUNDS)}")
         db = dict(DESIGN_BOUNDS)
         for k, v in (design_bounds or {}).items():
             if k not in db:
@@ -159,6 +189,10 @@ class SearchSpace:
             for g in lqr_groups:
                 b = lqr_bounds[g] if isinstance(lqr_bounds, Mapping) else lqr_bounds
                 names.append(LQR_PREFIX + str(g))
+                bounds.append(tuple(b))
+        if controller is not None and controller != "lqr":
+            for k, b in OPT_BOUNDS[controller].items():
+                names.append(CTRL_PREFIX + k)
                 bounds.append(tuple(b))
         try:
             lo = [float(b[0]) for b in bounds]
@@ -189,12 +223,22 @@ class SearchSpace:
     @property
     def with_lqr(self) -> bool:
         """True if LQR weights are optimised."""
-        return self.n_var > len(DESIGN_NAMES)
+        return bool(self.lqr_groups)
 
     @property
     def lqr_groups(self) -> tuple[str, ...]:
         """LQR weight groups in the space, in order."""
-        return tuple(n[len(LQR_PREFIX):] for n in self.names[len(DESIGN_NAMES):])
+        return tuple(n[len(LQR_PREFIX):] for n in self.names[len(DESIGN_NAMES):] if n.startswith(LQR_PREFIX))
+
+    @property
+    def law_names(self) -> tuple[str, ...]:
+        """Control-law parameters in the space (``ctrl.<name>`` without the prefix), in order."""
+        return tuple(n[len(CTRL_PREFIX):] for n in self.names if n.startswith(CTRL_PREFIX))
+
+    def law_values(self, X: np.ndarray) -> dict[str, np.ndarray]:
+        """Name -> (P,) values of the control-law parameters of a population."""
+        X = np.asarray(X, dtype=float).reshape(-1, self.n_var)
+        return {k: X[:, self.names.index(CTRL_PREFIX + k)].copy() for k in self.law_names}
 
     @property
     def span(self) -> np.ndarray:
@@ -258,8 +302,8 @@ class SearchSpace:
         if base.shape != (16,):
             raise ParameterError(f"base LQR log weights must have 16 entries, got shape {base.shape}")
         W = np.tile(base, (X.shape[0], 1))
-        for k, g in enumerate(self.lqr_groups):
-            W[:, list(WEIGHT_GROUPS[g])] = X[:, nd + k, None]
+        for g in self.lqr_groups:
+            W[:, list(WEIGHT_GROUPS[g])] = X[:, self.names.index(LQR_PREFIX + g), None]
         return X[:, :nd].copy(), W
 
     def as_mapping(self, x: np.ndarray) -> dict[str, float]:
@@ -293,6 +337,9 @@ class BatchEvaluator:
         if self.space.with_lqr and mode != "active":
             raise ParameterError("LQR weights can only be optimised in the active mode")
         base = cfg if cfg is not None else EpisodeConfig()
+        if self.space.law_names and (mode != "active" or base.controller == "lqr"):
+            raise ParameterError("control-law parameters are optimised only in the active mode with a law "
+                                 "other than lqr (EpisodeConfig.controller)")
         self.cfg = base.replace(mode=mode) if base.mode != mode else base
         self.mode = mode
         c = self.cfg
@@ -301,6 +348,7 @@ class BatchEvaluator:
             "controller_rate": float(c.controller_rate),
             "force_limit": None if c.force_limit is None else float(c.force_limit),
             "lqr_r": float(c.lqr_r), "road": type(c.road).__name__,
+            "controller": c.controller if mode == "active" else None,
         }
 
     def __call__(self, X: np.ndarray) -> list[dict[str, Any]]:
@@ -314,6 +362,8 @@ class BatchEvaluator:
             for r, x in zip(out, X):
                 r["lqr_log_weights"] = {g: float(x[nd + k]) for k, g in enumerate(self.space.lqr_groups)}
             return out
+        if self.space.law_names:
+            return evaluate(X[:, :len(DESIGN_NAMES)], self.cfg, law_values=self.space.law_values(X)).to_dicts()
         return evaluate(X, self.cfg).to_dicts()
 
 

@@ -56,11 +56,14 @@ class Graph:
     log_dir : where each node's output goes (default: a temporary directory)
     record_dir : if given, also start a ``recorder`` writing one MCAP bag per episode there
     nodes : which graph nodes to start
+    controller_cmd : a command line started in place of the ``controller`` node (a
+        third-party controller, see docs/controller_contract.md); it gets no parameter files
     """
 
     def __init__(self, params_files: Sequence[str | Path] = (), domain_id: int | None = None,
                  log_dir: str | Path | None = None, record_dir: str | Path | None = None,
-                 nodes: Sequence[str] = GRAPH_NODES) -> None:
+                 nodes: Sequence[str] = GRAPH_NODES, controller_cmd: Sequence[str] | None = None) -> None:
+        self.controller_cmd = list(controller_cmd) if controller_cmd else None
         self.env = ros_env(domain_id)
         os.environ["ROS_DOMAIN_ID"] = self.env["ROS_DOMAIN_ID"]
         discovery_defaults(os.environ)
@@ -108,6 +111,10 @@ class Graph:
                 "recorder", ["--ros-args", "-p", f"output_dir:={self.record_dir}", "-p", "use_sim_time:=true"],
                 self.env, self.log_dir / "recorder.log")
         for name in self.node_names:
+            if name == "controller" and self.controller_cmd:
+                self.procs[name] = NodeProcess(name, ["--ros-args", "-p", "use_sim_time:=true"], self.env,
+                                               self.log_dir / f"{name}.log", argv=self.controller_cmd)
+                continue
             self.procs[name] = NodeProcess(name, self._args(), self.env, self.log_dir / f"{name}.log",
                                            nice=BACKGROUND_NICE.get(name, 0))
         if not rclpy.ok():

@@ -146,10 +146,13 @@ class NodeProcess:
         File receiving stdout and stderr (default: inherit).
     nice : int, optional
         Niceness increment of the child (0: as this process).
+    argv : sequence of str, optional
+        A whole command line to run instead of the executable ``name`` (a third-party
+        node, e.g. ``python examples/pd_controller/pd_controller.py``); ``args`` are appended.
     """
 
     def __init__(self, name: str, args: Sequence[str] = (), env: Mapping[str, str] | None = None,
-                 log: str | Path | None = None, nice: int = 0) -> None:
+                 log: str | Path | None = None, nice: int = 0, argv: Sequence[str] | None = None) -> None:
         self.name = name
         self._log = open(log, "ab") if log else None  # noqa: SIM115 - closed in stop()
         out = self._log if self._log else None
@@ -159,7 +162,8 @@ class NodeProcess:
             if nice:
                 os.nice(nice)
 
-        self.proc = subprocess.Popen([sys.executable, exe_path(name), *args], env=dict(env or ros_env()),
+        cmd = [*argv] if argv else [sys.executable, exe_path(name)]
+        self.proc = subprocess.Popen([*cmd, *args], env=dict(env or ros_env()),
                                      stdout=out, stderr=subprocess.STDOUT if out else None,
                                      start_new_session=True, preexec_fn=preexec)
 

@@ -55,6 +55,8 @@ _ROWS = (
     ("body_jerk_max", "max sprung-mass jerk", "m/s^3"),
     ("natural_freq_hz", "natural frequency (lowest body mode)", "Hz"),
     ("actuator_force_max", "max actuator force FL RL FR RR", "N"),
+    ("actuator_force_rms", "RMS actuator force FL RL FR RR", "N"),
+    ("actuator_power_mean", "mean actuator power FL RL FR RR", "W"),
     ("seat_mtvv", "ISO 2631-1 MTVV seat", "m/s^2"),
     ("seat_vdv", "ISO 2631-1 VDV seat", "m/s^1.75"),
     ("objective", "penalised objective Y", "m/s^2"),
@@ -72,6 +74,9 @@ def format_table(r: dict[str, Any]) -> str:
 
     d = r["design"]
     lines = [f"design {r.get('design_name', '')} ({r['mode']}): " + ", ".join(f"{k}={v:g}" for k, v in d.items())]
+    if r.get("controller"):
+        c = r["controller"]
+        lines.append(f"  controller {c['name']}" + "".join(f", {k}={v:g}" for k, v in c["params"].items()))
     for k, text, unit in _ROWS:
         lines.append(f"  {text:<42} {fmt(r[k]):>36} {unit}")
     viol = [f"g{i + 1}={g:.3g}" for i, g in enumerate(r["g"]) if g > 0]

@@ -32,6 +32,9 @@ def register(sub: Any) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON object")
     from ..config import add_controller_arguments
     add_controller_arguments(p)
+    p.add_argument("--controller-node", default=None, metavar="CMD",
+                   help="command line of your own controller node, started in place of the controller "
+                        "(docs/controller_contract.md), e.g. \"python examples/pd_controller/pd_controller.py\"")
     p.set_defaults(func=run)
 
 
@@ -50,7 +53,7 @@ def run(args: argparse.Namespace) -> int:
     controller = None
     extra: dict[str, dict[str, Any]] = {"plant": {"realtime": bool(args.realtime),
                                                   "rate_factor": float(args.rate_factor)}}
-    if mode == "active":
+    if mode == "active" and not args.controller_node:
         name = law or "lqr"
         params = law_params(name, given)
         controller = {"name": name, "params": params}
@@ -60,7 +63,13 @@ def run(args: argparse.Namespace) -> int:
     with tempfile.TemporaryDirectory(prefix="susp_sim_") as tmp:
         dfile = design_params_file(design, mode, Path(tmp) / "design.yaml", extra)
         t0 = time.monotonic()
-        with Graph(params_files=[*args.params_file, dfile], log_dir=args.log_dir, record_dir=args.record) as g:
+        import shlex
+        ctl_cmd = shlex.split(args.controller_node) if args.controller_node else None
+        if ctl_cmd and law:
+            from ..core.errors import ConfigError
+            raise ConfigError("--controller picks a law of the controller node; your --controller-node has its own")
+        with Graph(params_files=[*args.params_file, dfile], log_dir=args.log_dir, record_dir=args.record,
+                   controller_cmd=ctl_cmd) as g:
             if not args.json:
                 print(f"susp sim: graph up (ROS_DOMAIN_ID={g.env['ROS_DOMAIN_ID']}); running {label} ({mode}), "
                       f"{args.duration:g} s", file=sys.stderr)

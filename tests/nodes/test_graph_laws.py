@@ -1,0 +1,93 @@
+"""Every control law through the node graph equals the batch evaluator (1e-9); your own controller node.
+
+Oracles: the core's batch evaluator (an implementation independent of the plant's
+loop, the controller node and the message round trips); for the example PD
+controller (examples/pd_controller, which imports nothing from susp_ros) the
+evaluator's LQR path run with the PD's gain matrix, built here.
+"""
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from susp_ros.core import evaluate as ev
+from susp_ros.core.control import law_params, plant_designs
+from susp_ros.core.evaluate import EpisodeConfig, evaluate_one
+from susp_ros.core.params import PAPER_DESIGNS, Design
+
+ROOT = Path(__file__).resolve().parents[2]
+DESIGN = PAPER_DESIGNS["paper-ga-passive"]
+KEYS = ("seat_wrms", "body_wrms", "seat_acc_max", "seat_jerk_max", "body_jerk_max", "pitch_max_rad", "roll_max_rad",
+        "seat_vdv", "seat_mtvv", "objective")
+CORNERS = ("travel_max", "tyre_defl_max", "wheel_disp_max", "actuator_force_max", "actuator_force_rms",
+           "actuator_power_mean", "actuator_power_max")
+
+
+def _compare(live: dict, batch: dict, rtol: float = 1e-9) -> None:
+    assert live["error"] is None, live["error"]
+    for k in KEYS:
+        assert live[k] == pytest.approx(batch[k], rel=rtol, abs=1e-12), k
+    for k in CORNERS:
+        np.testing.assert_allclose(live[k], batch[k], rtol=rtol, atol=1e-12, err_msg=k)
+    assert live["design"] == pytest.approx(batch["design"])
+
+
+def _set_law(graph, law: str, params: dict) -> dict:
+    full = law_params(law, params)
+    res = graph.set_parameters("controller", {"law": law, **{f"{law}.{k}": v for k, v in full.items()}})
+    assert all(ok for ok, _ in res), res
+    return full
+
+
+@pytest.mark.parametrize("law,params", [
+    ("skyhook", {"c_sky": 3000.0}),
+    ("groundhook", {"c_gnd": 1200.0}),
+    ("hybrid", {"c_sky": 3500.0, "c_gnd": 900.0, "alpha": 0.6}),
+    ("semi_skyhook", {"c_min": 600.0, "c_max": 5000.0, "c_sky": 5000.0}),
+    ("lqr", {}),
+])
+def test_every_law_through_the_graph_equals_the_batch_evaluator(graph, law, params):
+    full = _set_law(graph, law, params)
+    plant = Design(*plant_designs(law, DESIGN.as_array()[None], full)[0])
+    graph.set_design(plant, "active")
+    live = graph.run_episode(abs(hash(law)) % 100000, 2.0)
+    batch = evaluate_one(DESIGN, EpisodeConfig(mode="active", duration=2.0, controller=law,
+                                               controller_params=tuple(params.items())))
+    _compare(live, batch)
+    assert max(live["actuator_power_mean"]) > 0.0
+
+
+def test_semi_skyhook_refuses_a_plant_that_kept_its_passive_dampers(graph):
+    _set_law(graph, "semi_skyhook", {"c_min": 600.0})
+    graph.set_design(DESIGN, "active")  # cf = 2460, not c_min
+    r = graph.run_episode(4242, 0.5)
+    assert r["error"] and "c_min" in r["error"] and "cf" in r["error"]
+    _set_law(graph, "lqr", {})
+
+
+def test_example_pd_controller_in_place_of_the_controller(tmp_path, monkeypatch):
+    from susp_ros.graph import Graph
+
+    kp, kd = 5000.0, 2500.0
+    script = ROOT / "examples" / "pd_controller" / "pd_controller.py"
+    import ast
+    mods = {a.name for n in ast.walk(ast.parse(script.read_text())) if isinstance(n, ast.Import) for a in n.names}
+    mods |= {n.module for n in ast.walk(ast.parse(script.read_text())) if isinstance(n, ast.ImportFrom)}
+    assert not any(str(m).split(".")[0] == "susp_ros" for m in mods), mods
+    cmd = [sys.executable, str(script), "--ros-args", "-p", f"kp:={kp}", "-p", f"kd:={kd}"]
+    with Graph(log_dir=tmp_path, controller_cmd=cmd) as g:
+        g.set_design(DESIGN, "active")
+        live = g.run_episode(7, 2.0)
+    # oracle: the evaluator's LQR path with the PD gain F_i = -(kp Z + kd Z') at every corner
+    K = np.zeros((4, 16))
+    K[:, 2], K[:, 3] = kp, kd
+
+    def gains(A, G, w, r=1.0):  # noqa: ANN001, ARG001
+        return np.broadcast_to(K, (A.shape[0], 4, 16)).copy(), [None] * A.shape[0]
+    monkeypatch.setattr(ev.lqr_mod, "lqr_gains", gains)
+    batch = evaluate_one(DESIGN, EpisodeConfig(mode="active", duration=2.0))
+    _compare(live, batch)
+    assert min(live["actuator_force_max"]) > 1.0

@@ -420,6 +420,29 @@ def plot_convergence(histories: Mapping[str, tuple[np.ndarray, np.ndarray]], pat
         return _save(fig, path, dpi)
 
 
+def plot_seat_acceleration(runs: Mapping[str, Run], path: Path, title: str = "seat acceleration, paper road",
+                           dpi: int = 110) -> Path:
+    """Seat vertical acceleration (m/s^2) against time, every run on one plot (the controller comparison).
+
+    Parameters
+    ----------
+    runs : label -> (t (N+1,) s, signals with ``seat_acc``), e.g. from
+        :func:`susp_ros.core.evaluate.time_histories`
+    path : PNG written;  title : figure title;  dpi : resolution
+    """
+    data = _check_runs(runs)
+    with _figure(FIGSIZE) as (fig, ax):
+        for k, (label, (t, y)) in enumerate(data.items()):
+            ax.plot(t, y["seat_acc"], label=label, lw=1.0, **_style(k))
+        ax.set_xlabel("time (s)")
+        ax.set_ylabel(_pretty("seat acceleration (m/s^2)"))
+        ax.set_title(_pretty(title))
+        ax.grid(True)
+        ax.legend(loc="best", fontsize="small")
+        fig.tight_layout()
+        return _save(fig, path, dpi)
+
+
 _PAIRS = ((0, 1), (0, 2), (1, 2))
 
 

@@ -17,7 +17,10 @@ from .core import iso2631
 from .core.evaluate import EpisodeConfig, evaluate_one, time_histories
 from .core.params import PAPER_DESIGNS, PAPER_TABLE3, Vehicle
 
-__all__ = ["ROWS", "studies", "write_report"]
+__all__ = ["ROWS", "studies", "write_report", "compare_controllers", "COMPARE_LAWS"]
+
+#: laws optimised for the controller comparison (LQR comes from the demo's active GA run)
+COMPARE_LAWS: tuple[str, ...] = ("skyhook", "groundhook", "hybrid", "semi_skyhook")
 
 #: Table 3 rows: (label, our key, paper key, index for corner rows, unit)
 ROWS: list[tuple[str, str, str, int | None, str]] = [
@@ -54,6 +57,87 @@ def _pct(ours: float, paper: float) -> str:
     if paper == 0 or not math.isfinite(ours):
         return "-"
     return f"{(ours - paper) / abs(paper) * 100:+.0f}%"
+
+
+def compare_controllers(passive_opt: Sequence[float], lqr_opt: Sequence[float], *, seed: int = 1,
+                        budget: int = 800, laws: Sequence[str] = COMPARE_LAWS) -> dict[str, Any]:
+    """The controller comparison: every law with its parameters optimised, on two roads.
+
+    Each law of ``laws`` is optimised with the six design variables by the GA (``budget``
+    evaluations, ``seed``, in-process batch evaluator, the paper's road and objective).
+    Then the paper's GA passive design, the passive optimum ``passive_opt`` (6,), the
+    LQR optimum ``lqr_opt`` (6,) and each law's optimum are evaluated on the paper's road
+    and on an ISO 8608 class C road at 20 m/s (10 s, seeded).
+
+    Returns
+    -------
+    dict with ``rows`` (label, controller, params, road -> result dict), ``runs`` (time
+    histories on the paper's road, label -> (t, signals)) and ``optim`` (law -> wall
+    time, evaluations, best objective).
+    """
+    import time as _time
+
+    from .core.control import law_params
+    from .core.params import Design
+    from .core.road import make_road
+    from .optim import run
+    from .optim.problem import BatchEvaluator, SearchSpace
+
+    v = Vehicle()
+    roads = {"paper road": None,
+             "ISO 8608 C, 20 m/s": make_road({"type": "iso8608", "road_class": "C", "speed": 20.0, "seed": seed},
+                                             a=v.a, b=v.b)}
+    cands: list[tuple[str, str, Design, dict[str, float]]] = [
+        ("paper GA passive design", "passive", PAPER_DESIGNS["paper-ga-passive"], {}),
+        ("optimum passive (our GA)", "passive", Design(*np.asarray(passive_opt, dtype=float)), {}),
+        ("LQR (our GA active optimum)", "lqr", Design(*np.asarray(lqr_opt, dtype=float)), {}),
+    ]
+    optim: dict[str, Any] = {}
+    for law in laws:
+        t0 = _time.monotonic()
+        cfg = EpisodeConfig(mode="active", controller=law)
+        space = SearchSpace.default(controller=law)
+        res = run("ga", BatchEvaluator("active", cfg, space), space, seed=seed, budget=budget)
+        vals = {k: float(x[0]) for k, x in space.law_values(res.best_x).items()}
+        optim[law] = {"wall_time_s": _time.monotonic() - t0, "n_evals": res.n_evals,
+                      "best_objective": float(res.best_objective), "params": vals}
+        cands.append((f"{law} (optimised)", law, Design(*res.best_x[:6]), law_params(law, vals)))
+    rows: list[dict[str, Any]] = []
+    runs: dict[str, Any] = {}
+    for label, law, design, params in cands:
+        for rname, road in roads.items():
+            mode = "passive" if law == "passive" else "active"
+            cfg = EpisodeConfig(mode=mode, road=road, controller="lqr" if mode == "passive" else law,
+                                controller_params=tuple(params.items()))
+            rows.append({"label": label, "controller": law, "params": params, "road": rname,
+                         "result": evaluate_one(design, cfg)})
+            if road is None:
+                runs[label] = time_histories(design, cfg)
+    return {"rows": rows, "runs": runs, "optim": optim, "budget": budget, "seed": seed}
+
+
+def _comparison_lines(comp: Mapping[str, Any]) -> list[str]:
+    L = ["## Controllers compared: passive, LQR, skyhook, groundhook, hybrid, semi-active skyhook", "",
+         f"Each law's parameters were optimised jointly with the six design variables (GA, {comp['budget']} "
+         f"evaluations, seed {comp['seed']}, the paper's road and objective; bounds in docs/core.md), then every "
+         "design ran on the paper's road and on an ISO 8608 class C road at 20 m/s. semi_skyhook replaces the "
+         "passive dampers (cf = cr = c_min); its force and power are those of the controllable part. Forces and "
+         "powers: largest corner for RMS and peak force, sum of the four corners for the mean power.", "",
+         "| design / law | parameters | road | seat a_w (m/s^2) | seat VDV (m/s^1.75) | max travel (m) | "
+         "max tyre load ratio (-) | RMS force (N) | peak force (N) | mean power (W) |",
+         "|---|---|---|---|---|---|---|---|---|---|"]
+    for row in comp["rows"]:
+        r = row["result"]
+        par = ", ".join(f"{k} {v:.4g}" for k, v in row["params"].items()) or "-"
+        L.append(f"| {row['label']} | {par} | {row['road']} | {r['seat_wrms']:.4f} | {r['seat_vdv']:.4f} | "
+                 f"{max(r['travel_max']):.4f} | {max(r['tyre_load_ratio_max']):.3f} | "
+                 f"{max(r['actuator_force_rms']):.0f} | {max(r['actuator_force_max']):.0f} | "
+                 f"{sum(r['actuator_power_mean']):.1f} |")
+    L += ["", "| law optimisation | evaluations | wall time (s) | best objective |", "|---|---|---|---|"]
+    for law, o in comp["optim"].items():
+        L.append(f"| {law} | {o['n_evals']} | {o['wall_time_s']:.1f} | {o['best_objective']:.4g} |")
+    L += ["", "Seat acceleration on the paper's road, every law: `controllers_seat_acc.png`.", ""]
+    return L
 
 
 def studies(vehicle: Vehicle | None = None) -> dict[str, Any]:
@@ -138,7 +222,7 @@ def _table3(graph: Mapping[str, Mapping[str, Any]], optima: Mapping[str, Mapping
 def write_report(out_dir: Path, *, graph: Mapping[str, Mapping[str, Any]], optima: Mapping[str, Mapping[str, Any]],
                  study: Mapping[str, Any], figures: Sequence[Path], timings: Mapping[str, float],
                  bags: Sequence[Path] = (), pareto: Mapping[str, Any] | None = None,
-                 notes: Sequence[str] = ()) -> tuple[Path, Path]:
+                 notes: Sequence[str] = (), comparison: Mapping[str, Any] | None = None) -> tuple[Path, Path]:
     """Write ``report.md`` and ``report.html`` into ``out_dir``; return their paths."""
     L: list[str] = ["# susp_ros: reproduction of 'Optimal Design of Passenger Car Suspension for Ride and Road Holding'",
                     "",
@@ -159,6 +243,8 @@ def write_report(out_dir: Path, *, graph: Mapping[str, Mapping[str, Any]], optim
         L += [f"NSGA-II ({pareto['n_evals']} evaluations, {pareto['wall_time_s']:.1f} s) found "
               f"{len(pareto['pareto']['F'])} non-dominated feasible designs (seat weighted RMS vs max tyre "
               "deflection vs max suspension travel): `pareto.png`.", ""]
+    if comparison:
+        L += _comparison_lines(comparison)
     s = study
     L += ["## Why our numbers differ from the paper's (measured)", ""]
     w = s["wrms_windows"]

@@ -43,7 +43,7 @@ def run_demo(out: Path, *, seed: int = 1, scale: float = 1.0, record: bool = Tru
     from ..core.evaluate import EpisodeConfig, evaluate_one, time_histories
     from ..core.params import PAPER_DESIGNS
     from ..graph import Graph, GraphError
-    from ..report import studies, write_report
+    from ..report import compare_controllers, studies, write_report
     from .optimize_cmd import optimize
 
     t_all = time.monotonic()
@@ -105,7 +105,16 @@ def run_demo(out: Path, *, seed: int = 1, scale: float = 1.0, record: bool = Tru
     timings[f"NSGA-II passive ({pareto['n_evals']} evaluations)"] = time.monotonic() - t0
     (out / "optimize" / "summaries.json").write_text(json.dumps({**optima, "nsga2-passive": pareto}, indent=1))
 
-    # 3. studies and figures
+    # 3. the controller comparison: every law optimised (paper-size budget, seeded, in-process evaluator)
+    t0 = time.monotonic()
+    _say("controller comparison: skyhook, groundhook, hybrid, semi_skyhook optimised; two roads")
+    from ..core.params import DESIGN_NAMES
+    comparison = compare_controllers([optima["ga-passive"]["best_x"][n] for n in DESIGN_NAMES],
+                                     [optima["ga-active"]["best_x"][n] for n in DESIGN_NAMES],
+                                     seed=seed, budget=int(DEMO_BUDGET["ga"] * scale))
+    timings["controller comparison (4 laws optimised, 7 designs x 2 roads)"] = time.monotonic() - t0
+
+    # 4. studies and figures
     t0 = time.monotonic()
     _say("studies and figures")
     study = studies()
@@ -116,6 +125,7 @@ def run_demo(out: Path, *, seed: int = 1, scale: float = 1.0, record: bool = Tru
             "active (paper GA active design, LQR)": time_histories(ga, EpisodeConfig(mode="active"))}
     figs = plots.plot_time_histories(runs, out / "figures")
     figs.append(plots.plot_overview(runs, out / "figures" / "overview.png"))
+    figs.append(plots.plot_seat_acceleration(comparison["runs"], out / "figures" / "controllers_seat_acc.png"))
     hist = {f"{k.upper()}": (s["history"]["evaluations"], s["history"]["best_objective"]) for k, s in optima.items()}
     figs.append(plots.plot_convergence({k: tuple(map(list, v)) for k, v in hist.items()},
                                        out / "figures" / "convergence.png", "GA and SA convergence"))
@@ -131,6 +141,6 @@ def run_demo(out: Path, *, seed: int = 1, scale: float = 1.0, record: bool = Tru
     # figures are referenced relative to report.md
     rel = [Path("figures") / p.name for p in figs]
     md, _ = write_report(out, graph=graph, optima=optima, study=study, figures=rel, timings=timings, bags=bags,
-                         pareto=pareto, notes=notes)
+                         pareto=pareto, notes=notes, comparison=comparison)
     (out / "graph_results.json").write_text(json.dumps(graph, indent=1))
     return md

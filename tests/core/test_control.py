@@ -245,3 +245,50 @@ def test_bad_law_or_parameter_is_refused_with_its_name(law, params, match):
 def test_modal_method_refuses_the_nonlinear_law():
     with pytest.raises(ParameterError, match="linear law"):
         evaluate([DESIGN], EpisodeConfig(mode="active", controller="semi_skyhook", duration=1.0), method="modal")
+
+
+def test_search_space_with_a_law_and_the_batch_evaluator():
+    from susp_ros.core.control import OPT_BOUNDS
+    from susp_ros.optim.problem import BatchEvaluator, SearchSpace
+
+    space = SearchSpace.default(controller="hybrid")
+    assert space.names[6:] == ("ctrl.c_sky", "ctrl.c_gnd", "ctrl.alpha")
+    assert [(a, b) for a, b in zip(space.lower[6:], space.upper[6:])] == list(OPT_BOUNDS["hybrid"].values())
+    assert not space.with_lqr and space.law_names == ("c_sky", "c_gnd", "alpha")
+    X = np.array([[*DESIGN.as_array(), 3000.0, 800.0, 0.25], [*DESIGN.as_array(), 500.0, 2000.0, 0.9]])
+    cfg = EpisodeConfig(mode="active", controller="hybrid", duration=1.0)
+    out = BatchEvaluator("active", cfg, space)(X)
+    for x, r in zip(X, out):
+        assert r["controller"] == {"name": "hybrid", "params": {"c_sky": x[6], "c_gnd": x[7], "alpha": x[8]}}
+        one = evaluate([DESIGN], cfg.replace(controller_params=(("c_sky", x[6]), ("c_gnd", x[7]),
+                                                                ("alpha", x[8])))).one(0)
+        assert r["seat_wrms"] == pytest.approx(one["seat_wrms"], rel=1e-12)
+    with pytest.raises(ParameterError, match="lqr law"):
+        SearchSpace.default(with_lqr=True, controller="skyhook")
+    with pytest.raises(ParameterError, match="unknown controller"):
+        SearchSpace.default(controller="fancy")
+    with pytest.raises(ParameterError, match="active mode"):
+        BatchEvaluator("passive", cfg, space)
+    with pytest.raises(ParameterError, match=r"within \[0, 1\]"):
+        SearchSpace(space.names, space.lower, np.r_[space.upper[:8], 2.0])
+
+
+def test_eval_cli_names_the_law_and_refuses_bad_parameters(capsys):
+    import json
+
+    from susp_ros.cli import main
+
+    assert main(["eval", "--duration", "1", "--controller", "skyhook", "--controller-param", "c_sky=2500",
+                 "--json"]) == 0
+    r = json.loads(capsys.readouterr().out)
+    assert r["mode"] == "active" and r["controller"] == {"name": "skyhook", "params": {"c_sky": 2500.0}}
+    ref = evaluate([DESIGN], EpisodeConfig(mode="active", duration=1.0, controller="skyhook",
+                                           controller_params=(("c_sky", 2500.0),))).one(0)
+    assert r["seat_wrms"] == ref["seat_wrms"] and r["actuator_power_mean"] == ref["actuator_power_mean"]
+    for bad in (["--controller", "skyhook", "--controller-param", "c_gnd=1"],
+                ["--controller", "skyhook", "--controller-param", "c_sky"],
+                ["--controller-param", "c_sky=1"],
+                ["--controller", "skyhook", "--mode", "passive"]):
+        assert main(["eval", "--duration", "1", *bad]) == 2
+        err = capsys.readouterr().err
+        assert "c_gnd" in err or "KEY=VALUE" in err or "--controller" in err, err

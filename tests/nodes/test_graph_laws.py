@@ -91,3 +91,25 @@ def test_example_pd_controller_in_place_of_the_controller(tmp_path, monkeypatch)
     batch = evaluate_one(DESIGN, EpisodeConfig(mode="active", duration=2.0))
     _compare(live, batch)
     assert min(live["actuator_force_max"]) > 1.0
+
+
+def test_optimize_a_law_batch_and_graph_backends_agree(tmp_path):
+    from susp_ros.commands.optimize_cmd import optimize
+    from susp_ros.core.control import OPT_BOUNDS
+    from susp_ros.optim import read_trial_log
+
+    kw = dict(pop_size=4, duration=1.0, controller="semi_skyhook")
+    a = optimize("ga", "active", 3, 8, backend="batch", log=str(tmp_path / "a.jsonl"), **kw)
+    b = optimize("ga", "active", 3, 8, backend="graph", log=str(tmp_path / "b.jsonl"), **kw)
+    _, ta, _ = read_trial_log(tmp_path / "a.jsonl")
+    _, tb, _ = read_trial_log(tmp_path / "b.jsonl")
+    assert len(ta) == len(tb) == 8
+    for x, y in zip(ta, tb):
+        assert list(x.x) == list(y.x) and len(x.x) == 9
+        for k in ("seat_wrms", "objective"):
+            assert y.result[k] == pytest.approx(x.result[k], rel=1e-9)
+        np.testing.assert_allclose(y.result["actuator_power_mean"], x.result["actuator_power_mean"], rtol=1e-9)
+        assert x.result["design"]["cf"] == x.x[6]  # the plant's dampers are c_min
+    c = a["controller"]
+    assert c["name"] == "semi_skyhook" and set(c["params"]) == set(OPT_BOUNDS["semi_skyhook"])
+    assert a["best_objective"] == pytest.approx(b["best_objective"], rel=1e-9)

@@ -362,8 +362,9 @@ ISSUE_KEYS = {"seat_wrms", "body_wrms", "seat_acc_max", "body_acc_max", "seat_di
 #: extras the command adds on top (ISO 2631-1 values, degrees, ride frequencies, bookkeeping)
 EXTRA_KEYS = {"pitch_max_deg", "roll_max_deg", "front_ride_freq_hz", "rear_ride_freq_hz", "seat_mtvv",
               "seat_vdv", "seat_crest_factor", "body_mtvv", "body_vdv", "tyre_load_ratio_max", "mode", "error",
-              "design_name"}
-CORNER4 = {"travel_max", "wheel_disp_max", "tyre_defl_max", "actuator_force_max", "tyre_load_ratio_max"}
+              "design_name", "actuator_force_rms", "actuator_power_mean", "actuator_power_max"}
+CORNER4 = {"travel_max", "wheel_disp_max", "tyre_defl_max", "actuator_force_max", "tyre_load_ratio_max",
+           "actuator_force_rms", "actuator_power_mean", "actuator_power_max"}
 
 
 def run_susp(*args: str) -> subprocess.CompletedProcess:
@@ -378,7 +379,8 @@ def test_susp_eval_json(name):
     assert p.returncode == 0, p.stderr
     r = json.loads(p.stdout)
     assert ISSUE_KEYS <= set(r), ISSUE_KEYS - set(r)
-    assert set(r) == ISSUE_KEYS | EXTRA_KEYS, set(r) ^ (ISSUE_KEYS | EXTRA_KEYS)
+    active = {"controller"} if "active" in name else set()  # issue 12: the law and its parameters
+    assert set(r) == ISSUE_KEYS | EXTRA_KEYS | active, set(r) ^ (ISSUE_KEYS | EXTRA_KEYS | active)
     for k in CORNER4:
         assert isinstance(r[k], list) and len(r[k]) == 4 and all(isinstance(v, float) for v in r[k]), k
     assert len(r["g"]) == 17
@@ -386,6 +388,8 @@ def test_susp_eval_json(name):
     assert r["design"] == PAPER_DESIGNS[name].as_dict()
     assert r["mode"] == ("active" if "active" in name else "passive")
     assert r["design_name"] == name
+    if active:
+        assert r["controller"] == {"name": "lqr", "params": {}}
     ref = evaluate_one(PAPER_DESIGNS[name], EpisodeConfig(mode=r["mode"], duration=2.0))
     assert_metrics_close(r, ref, 1e-12)
     assert set(RESULT_KEYS) <= set(r)

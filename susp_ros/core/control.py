@@ -56,7 +56,7 @@ import numpy as np
 
 from .errors import ParameterError
 from .model import N_STATE, corner_positions
-from .params import DESIGN_NAMES, Vehicle
+from .params import DESIGN_BOUNDS, DESIGN_NAMES, Vehicle
 
 __all__ = ["LAWS", "LawParam", "LAW_PARAMS", "ControlLaw", "make_law", "corner_velocity_rows",
            "law_params", "OPT_BOUNDS", "plant_designs"]
@@ -80,9 +80,11 @@ class LawParam:
 _C_SKY = LawParam("c_sky", 4000.0, "N s/m", 0.0, 1.0e5, "skyhook damping coefficient (body to an inertial sky)")
 _C_GND = LawParam("c_gnd", 1000.0, "N s/m", 0.0, 1.0e5, "groundhook damping coefficient (wheel to the ground)")
 _ALPHA = LawParam("alpha", 0.5, "-", 0.0, 1.0, "hybrid share of skyhook (1 = skyhook, 0 = groundhook)")
-_C_MIN = LawParam("c_min", 500.0, "N s/m", 1.0, 1.0e5,
+#: c_min becomes the plant's cf = cr, so it lies within their Table 2 bounds (the plant's parameter ranges)
+_C_MIN = LawParam("c_min", 875.0, "N s/m", DESIGN_BOUNDS["cf"][0], DESIGN_BOUNDS["cf"][1],
                   "least damping of the controllable damper (becomes the plant's cf = cr)")
-_C_MAX = LawParam("c_max", 4000.0, "N s/m", 1.0, 1.0e5, "largest damping of the controllable damper (>= c_min)")
+_C_MAX = LawParam("c_max", 4000.0, "N s/m", DESIGN_BOUNDS["cf"][0], 1.0e5,
+                  "largest damping of the controllable damper (>= c_min)")
 
 #: parameters of each law (LQR's are its weights, see :mod:`.lqr`)
 LAW_PARAMS: dict[str, tuple[LawParam, ...]] = {
@@ -98,7 +100,7 @@ OPT_BOUNDS: dict[str, dict[str, tuple[float, float]]] = {
     "skyhook": {"c_sky": (0.0, 10000.0)},
     "groundhook": {"c_gnd": (0.0, 5000.0)},
     "hybrid": {"c_sky": (0.0, 10000.0), "c_gnd": (0.0, 5000.0), "alpha": (0.0, 1.0)},
-    "semi_skyhook": {"c_min": (100.0, 1500.0), "c_max": (1500.0, 8000.0), "c_sky": (0.0, 10000.0)},
+    "semi_skyhook": {"c_min": (875.0, 1500.0), "c_max": (1500.0, 8000.0), "c_sky": (0.0, 10000.0)},
 }
 
 

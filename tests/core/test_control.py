@@ -115,7 +115,7 @@ def test_hybrid_alpha_one_and_zero_equal_skyhook_and_groundhook():
 
 
 def test_karnopp_clipped_force_by_hand():
-    law = make_law("semi_skyhook", V, 1, {"c_min": 500.0, "c_max": 4000.0, "c_sky": 1000.0})
+    law = make_law("semi_skyhook", V, 1, {"c_min": 1000.0, "c_max": 4000.0, "c_sky": 1000.0})
     Vb, Vw = law.Vb, law.Vw
 
     def state(vb: float, v: float) -> np.ndarray:
@@ -126,19 +126,19 @@ def test_karnopp_clipped_force_by_hand():
         assert np.allclose(Vb @ x, vb) and np.allclose((Vb - Vw) @ x, v)
         return x[None]
 
-    # demand -1000 N; damper can give it with c = 2000 in [500, 4000]: total -1000, actuator -(2000-500)*0.5
-    np.testing.assert_allclose(law.force(state(1.0, 0.5)), -750.0)
+    # demand -1000 N; damper can give it with c = 2000 in [1000, 4000]: total -1000, actuator -(2000-1000)*0.5
+    np.testing.assert_allclose(law.force(state(1.0, 0.5)), -500.0)
     # wrong sign (demand pushes against a compression): c_min only, actuator adds nothing
     np.testing.assert_array_equal(law.force(state(1.0, -0.5)), 0.0)
-    # demand needs c = 10000 > c_max: c_max, actuator -(4000-500)*0.1
-    np.testing.assert_allclose(law.force(state(1.0, 0.1)), -350.0)
+    # demand needs c = 10000 > c_max: c_max, actuator -(4000-1000)*0.1
+    np.testing.assert_allclose(law.force(state(1.0, 0.1)), -300.0)
     # no relative velocity: no damper force
     np.testing.assert_array_equal(law.force(state(1.0, 0.0)), 0.0)
 
 
 @pytest.mark.parametrize("rate,limit", [(1000.0, None), (200.0, 300.0)])
 def test_semi_skyhook_never_produces_a_wrong_sign_damper_force(rate, limit):
-    params = {"c_min": 400.0, "c_max": 5000.0, "c_sky": 6000.0}
+    params = {"c_min": 900.0, "c_max": 5000.0, "c_sky": 6000.0}
     road = make_road({"type": "iso8608", "road_class": "C", "speed": 20.0, "seed": 3}, a=V.a, b=V.b)
     cfg = EpisodeConfig(mode="active", controller="semi_skyhook", controller_params=tuple(params.items()),
                         duration=4.0, road=road, controller_rate=rate, force_limit=limit)
@@ -206,7 +206,7 @@ def test_passive_episode_has_no_force_or_power():
 
 def test_population_with_per_design_law_values_equals_one_by_one():
     X = np.array([DESIGN.as_array(), PAPER_DESIGNS["paper-ga-active"].as_array()])
-    vals = {"c_min": np.array([300.0, 900.0]), "c_max": np.array([3000.0, 6000.0]), "c_sky": np.array([2e3, 7e3])}
+    vals = {"c_min": np.array([900.0, 1300.0]), "c_max": np.array([3000.0, 6000.0]), "c_sky": np.array([2e3, 7e3])}
     cfg = EpisodeConfig(mode="active", controller="semi_skyhook", duration=2.0)
     both = evaluate(X, cfg, law_values=vals).to_dicts()
     for p in range(2):
@@ -220,9 +220,9 @@ def test_population_with_per_design_law_values_equals_one_by_one():
 def test_plant_designs_only_semi_skyhook_replaces_the_dampers():
     x = DESIGN.as_array()[None]
     for law in LAWS:
-        out = plant_designs(law, x, {"c_min": 700.0} if law == "semi_skyhook" else None)
+        out = plant_designs(law, x, {"c_min": 900.0} if law == "semi_skyhook" else None)
         if law == "semi_skyhook":
-            assert out[0, 3] == out[0, 5] == 700.0 and np.array_equal(np.delete(out, [3, 5]), np.delete(x, [3, 5]))
+            assert out[0, 3] == out[0, 5] == 900.0 and np.array_equal(np.delete(out, [3, 5]), np.delete(x, [3, 5]))
         else:
             assert np.array_equal(out, x)
 
@@ -234,6 +234,7 @@ def test_plant_designs_only_semi_skyhook_replaces_the_dampers():
     ("hybrid", {"alpha": 1.5}, "alpha"),
     ("semi_skyhook", {"c_sky": float("nan")}, "c_sky"),
     ("semi_skyhook", {"c_min": 3000.0, "c_max": 2000.0}, "c_max >= c_min"),
+    ("semi_skyhook", {"c_min": 500.0}, "c_min"),  # below the plant's damper range
 ])
 def test_bad_law_or_parameter_is_refused_with_its_name(law, params, match):
     with pytest.raises(ParameterError, match=match):

@@ -46,7 +46,7 @@ def _set_law(graph, law: str, params: dict) -> dict:
     ("skyhook", {"c_sky": 3000.0}),
     ("groundhook", {"c_gnd": 1200.0}),
     ("hybrid", {"c_sky": 3500.0, "c_gnd": 900.0, "alpha": 0.6}),
-    ("semi_skyhook", {"c_min": 600.0, "c_max": 5000.0, "c_sky": 5000.0}),
+    ("semi_skyhook", {"c_min": 900.0, "c_max": 5000.0, "c_sky": 5000.0}),
     ("lqr", {}),
 ])
 def test_every_law_through_the_graph_equals_the_batch_evaluator(graph, law, params):
@@ -61,7 +61,7 @@ def test_every_law_through_the_graph_equals_the_batch_evaluator(graph, law, para
 
 
 def test_semi_skyhook_refuses_a_plant_that_kept_its_passive_dampers(graph):
-    _set_law(graph, "semi_skyhook", {"c_min": 600.0})
+    _set_law(graph, "semi_skyhook", {"c_min": 900.0})
     graph.set_design(DESIGN, "active")  # cf = 2460, not c_min
     r = graph.run_episode(4242, 0.5)
     assert r["error"] and "c_min" in r["error"] and "cf" in r["error"]

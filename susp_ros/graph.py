@@ -266,8 +266,8 @@ class Graph:
         """Set the design on the plant and the controller (and the plant's mode)."""
         values: dict[str, Any] = {f"design.{k}": float(v) for k, v in design.as_dict().items()}
         for node in ("plant", "controller"):
-            if node not in self.procs:
-                continue
+            if node not in self.procs or (node == "controller" and self.controller_cmd):
+                continue  # a third-party controller has parameters of its own
             vals = dict(values)
             if node == "plant" and mode is not None:
                 vals["mode"] = mode

@@ -366,7 +366,8 @@ def metrics_from_states(design: Design, cfg: EpisodeConfig, x: np.ndarray, q: np
 
     Returns
     -------
-    dict with the ``susp eval --json`` keys.
+    dict with the ``susp eval --json`` keys but ``controller`` (the forces are recorded; which
+    law produced them is not known here).
     """
     model = build_model(cfg.vehicle, [design])
     Cx, Dq, Df = output_matrices(model)
@@ -377,13 +378,8 @@ def metrics_from_states(design: Design, cfg: EpisodeConfig, x: np.ndarray, q: np
     acc.update(Y[None])
     with np.errstate(over="ignore", invalid="ignore"):
         res = acc.result(model, cfg.limits)
-    ctrl = None
-    if cfg.mode == "active":
-        law = _law_without_gain(cfg, 1, dict(cfg.controller_params))
-        ctrl = [law.describe(0) if law.params else {"name": law.name, "params": {}}]
     br = BatchResult(designs=model.designs, mode=cfg.mode, metrics=res,
-                     errors=[None if bool(res["ok"][0]) else "response diverged or is not finite"],
-                     controllers=ctrl)
+                     errors=[None if bool(res["ok"][0]) else "response diverged or is not finite"])
     return br.one(0)
 
 

@@ -228,7 +228,7 @@ def test_metrics_from_states_equals_evaluate_one(kw):
     ref = evaluate_one(d, cfg)
     assert_metrics_close(again, ref, 1e-9)
     assert again["feasible"] == ref["feasible"]
-    assert set(again) == set(ref)
+    assert set(again) == set(ref) - {"controller"}  # recorded forces: the law is not known there
 
 
 def test_time_history_outputs_are_consistent():

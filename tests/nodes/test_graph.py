@@ -18,7 +18,7 @@ from susp_ros.core.params import PAPER_DESIGNS
 
 def _compare(live: dict, batch: dict, rtol: float = 1e-9) -> None:
     for k, v in batch.items():
-        if k in ("design", "mode", "error"):
+        if k in ("design", "mode", "error", "controller"):
             continue
         a = live[k]
         if isinstance(v, list):

@@ -4,7 +4,9 @@
 
 Arguments: ``design`` (stem of config/design_<name>.yaml, default
 paper_ga_passive; the file also sets the plant's mode), ``record``
-(true: also start the MCAP recorder), ``bag_dir`` (recorder output).
+(true: also start the MCAP recorder), ``bag_dir`` (recorder output), ``law`` (the
+controller's law: lqr, skyhook, groundhook, hybrid, semi_skyhook; its parameters are
+``<law>.<name>`` parameters of the controller, docs/core.md).
 Then run an episode with the plant's action, e.g.
 ``ros2 action send_goal /run_episode susp_interfaces/action/RunEpisode "{episode_id: 1, duration: 10.0}" --feedback``.
 
@@ -35,7 +37,9 @@ def generate_launch_description():
         _config("sim.yaml"),
         PathJoinSubstitution([FindPackageShare("susp_ros"), "config", ["design_", design, ".yaml"]]),
     ]
-    nodes = [Node(package="susp_ros", executable=n, name=n, parameters=params, output="screen") for n in NODES]
+    own = {"controller": [{"law": LaunchConfiguration("law")}]}
+    nodes = [Node(package="susp_ros", executable=n, name=n, parameters=params + own.get(n, []), output="screen")
+             for n in NODES]
     recorder = Node(package="susp_ros", executable="recorder", name="recorder", output="screen",
                     parameters=[{"use_sim_time": True, "output_dir": LaunchConfiguration("bag_dir")}],
                     condition=IfCondition(LaunchConfiguration("record")))
@@ -44,6 +48,8 @@ def generate_launch_description():
                               description="config/design_<name>.yaml: paper_ga_passive, paper_ga_active, "
                                           "paper_sa_passive, paper_sa_active"),
         DeclareLaunchArgument("record", default_value="false", description="also record MCAP bags"),
+        DeclareLaunchArgument("law", default_value="lqr", description="controller law: lqr, skyhook, groundhook, "
+                                                                      "hybrid, semi_skyhook"),
         DeclareLaunchArgument("bag_dir", default_value="bags", description="recorder output directory"),
         *nodes,
         recorder,

@@ -133,10 +133,17 @@ def _comparison_lines(comp: Mapping[str, Any]) -> list[str]:
                  f"{max(r['travel_max']):.4f} | {max(r['tyre_load_ratio_max']):.3f} | "
                  f"{max(r['actuator_force_rms']):.0f} | {max(r['actuator_force_max']):.0f} | "
                  f"{sum(r['actuator_power_mean']):.1f} |")
-    L += ["", "| law optimisation | evaluations | wall time (s) | best objective |", "|---|---|---|---|"]
+    from .core.control import OPT_BOUNDS
+    L += ["", "| law optimisation | evaluations | wall time (s) | best objective | parameters at a search bound |",
+          "|---|---|---|---|---|"]
     for law, o in comp["optim"].items():
-        L.append(f"| {law} | {o['n_evals']} | {o['wall_time_s']:.1f} | {o['best_objective']:.4g} |")
-    L += ["", "Seat acceleration on the paper's road, every law: `controllers_seat_acc.png`.", ""]
+        edge = [k for k, v in o["params"].items()
+                if min(abs(v - b) for b in OPT_BOUNDS[law][k]) <= 0.01 * (OPT_BOUNDS[law][k][1] - OPT_BOUNDS[law][k][0])]
+        L.append(f"| {law} | {o['n_evals']} | {o['wall_time_s']:.1f} | {o['best_objective']:.4g} | "
+                 f"{', '.join(edge) or '-'} |")
+    L += ["", "A parameter at its search bound means the law would do better beyond it (the bounds are in "
+          "docs/core.md); the comparison is at the bounds chosen there.", "",
+          "Seat acceleration on the paper's road, every law: `controllers_seat_acc.png`.", ""]
     return L
 
 

@@ -165,3 +165,29 @@ def test_import_is_light() -> None:
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=root,
                          env={"PYTHONPATH": str(root), "PATH": "/usr/bin:/bin"}, check=True)
     assert out.stdout.strip() == ""
+
+
+def test_seat_acceleration_of_every_law_on_one_plot(runs, tmp_path):
+    both = dict(runs)
+    both["skyhook"] = time_histories(PAPER_DESIGNS["paper-ga-passive"],
+                                     EpisodeConfig(mode="active", controller="skyhook", duration=3.0))
+    p = plots.plot_seat_acceleration(both, tmp_path / "laws.png")
+    img = _check_png(p)
+    assert img[..., :3].std() > 0.01
+
+
+def test_comparison_section_of_the_report_marks_parameters_at_a_bound():
+    from susp_ros.report import _comparison_lines
+
+    r = {"seat_wrms": 0.1, "seat_vdv": 0.3, "travel_max": [0.01] * 4, "tyre_load_ratio_max": [0.2] * 4,
+         "actuator_force_rms": [10.0, 20.0, 30.0, 40.0], "actuator_force_max": [50.0] * 4,
+         "actuator_power_mean": [1.0, 2.0, 3.0, 4.0]}
+    comp = {"budget": 800, "seed": 1, "rows": [{"label": "skyhook (optimised)", "controller": "skyhook",
+                                                "params": {"c_sky": 9995.0}, "road": "paper road", "result": r}],
+            "optim": {"skyhook": {"n_evals": 800, "wall_time_s": 1.0, "best_objective": 0.07,
+                                  "params": {"c_sky": 9995.0}},
+                      "hybrid": {"n_evals": 800, "wall_time_s": 1.0, "best_objective": 0.07,
+                                 "params": {"c_sky": 5000.0, "c_gnd": 2500.0, "alpha": 0.5}}}}
+    text = "\n".join(_comparison_lines(comp))
+    assert "| skyhook (optimised) | c_sky 9995 | paper road | 0.1000 | 0.3000 | 0.0100 | 0.200 | 40 | 50 | 10.0 |" in text
+    assert "| skyhook | 800 | 1.0 | 0.07 | c_sky |" in text and "| hybrid | 800 | 1.0 | 0.07 | - |" in text

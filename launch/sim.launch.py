@@ -4,7 +4,9 @@
 
 Arguments: ``design`` (stem of config/design_<name>.yaml, default
 paper_ga_passive; the file also sets the plant's mode), ``record``
-(true: also start the MCAP recorder), ``bag_dir`` (recorder output).
+(true: also start the MCAP recorder), ``bag_dir`` (recorder output), ``law`` (the
+controller's law: lqr, skyhook, groundhook, hybrid, semi_skyhook; its parameters are
+``<law>.<name>`` parameters of the controller, docs/core.md).
 Then run an episode with the plant's action, e.g.
 ``ros2 action send_goal /run_episode susp_interfaces/action/RunEpisode "{episode_id: 1, duration: 10.0}" --feedback``.
 
@@ -34,7 +36,9 @@ def generate_launch_description():
     # a parameter file given as a list of substitutions is their concatenation (launch_ros
     # ParameterFile); PathJoinSubstitution takes only str / Substitution items on Jazzy's launch 3.4
     params = [_config(f) for f in CONFIG_FILES] + [[_config(), "/design_", design, ".yaml"]]
-    nodes = [Node(package="susp_ros", executable=n, name=n, parameters=params, output="screen") for n in NODES]
+    own = {"controller": [{"law": LaunchConfiguration("law")}]}
+    nodes = [Node(package="susp_ros", executable=n, name=n, parameters=params + own.get(n, []), output="screen")
+             for n in NODES]
     recorder = Node(package="susp_ros", executable="recorder", name="recorder", output="screen",
                     parameters=[{"use_sim_time": True, "output_dir": LaunchConfiguration("bag_dir")}],
                     condition=IfCondition(LaunchConfiguration("record")))
@@ -43,6 +47,8 @@ def generate_launch_description():
                               description="config/design_<name>.yaml: paper_ga_passive, paper_ga_active, "
                                           "paper_sa_passive, paper_sa_active"),
         DeclareLaunchArgument("record", default_value="false", description="also record MCAP bags"),
+        DeclareLaunchArgument("law", default_value="lqr", description="controller law: lqr, skyhook, groundhook, "
+                                                                      "hybrid, semi_skyhook"),
         DeclareLaunchArgument("bag_dir", default_value="bags", description="recorder output directory"),
         *nodes,
         recorder,

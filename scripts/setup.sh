@@ -74,6 +74,11 @@ from susp_ros.core.evaluate import EpisodeConfig, evaluate
 from susp_ros.core.params import PAPER_DESIGNS
 for par in (True, False):
     evaluate(list(PAPER_DESIGNS.values()), EpisodeConfig(duration=0.1), parallel=par)
+from susp_ros.core.frequency import spectral_metrics
+from susp_ros.core.model import build_model
+from susp_ros.core.params import Vehicle
+from susp_ros.core.road import ISO8608Road
+spectral_metrics(build_model(Vehicle(), list(PAPER_DESIGNS.values())), ISO8608Road("C", 20.0), method="numba")
 WARM
   mark package "$h"
 fi

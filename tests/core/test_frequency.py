@@ -91,6 +91,7 @@ def test_closed_loop_output_rows_are_the_models():
     assert np.allclose(C[0, 4], -K[3])
 
 
+@pytest.mark.filterwarnings("ignore::scipy.signal.BadCoefficients")  # scipy's polynomial form, see below
 def test_frf_equals_scipy_freqresp_siso():
     m = build_model(V, [GP])
     f = np.array([0.3, 1.1, 4.9, 10.2, 33.0])

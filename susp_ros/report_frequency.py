@@ -27,7 +27,7 @@ def frequency_study(fig_dir: Path, optimum: Mapping[str, float] | None = None) -
     from .core import iso2631, lqr
     from .core.model import build_model
     from .core.params import PAPER_DESIGNS, Design, Vehicle
-    from .core.road import ISO8608Road
+    from .core.road import ISO8608_CLASSES, ISO8608Road
 
     v = Vehicle()
     cases: dict[str, tuple[Design, bool]] = {"paper GA passive": (PAPER_DESIGNS["paper-ga-passive"], False)}
@@ -47,9 +47,11 @@ def frequency_study(fig_dir: Path, optimum: Mapping[str, float] | None = None) -
         curves[name] = (f, np.abs(heave[0]), np.abs(heave[1]))
         by_class = {c: np.empty(len(SPEEDS)) for c in CLASSES}
         for j, sp in enumerate(SPEEDS):
+            # every RMS value scales exactly with sqrt(Gd(n0)) of the class (tested), so one road per speed
+            a_w = fq.spectral_metrics(m, ISO8608Road("A", sp, a=v.a, b=v.b), K, threads=1,
+                                      method="numpy").metrics["seat_wrms"][0]
             for c in CLASSES:
-                road = ISO8608Road(c, sp, a=v.a, b=v.b)
-                by_class[c][j] = fq.spectral_metrics(m, road, K, threads=1, method="numpy").metrics["seat_wrms"][0]
+                by_class[c][j] = a_w * np.sqrt(ISO8608_CLASSES[c] / ISO8608_CLASSES["A"])
         comfort[name] = by_class
         r = fq.spectral_metrics(m, ISO8608Road("C", 20.0, a=v.a, b=v.b), K, method="numpy").one(0)
         table.append(f"| {name} | {r['seat_wrms']:.3f} | {r['body_wrms']:.3f} | "

@@ -683,7 +683,7 @@ def spectral_metrics(model: FullCarModel, road: ISO8608Road, K: Any = None, *,
         "force_rms": sd[:, cols("force")] if Kp is not None else np.zeros((P, 4)),
     }
     mets["tyre_load_rms"] = model.vehicle.kt * mets["tyre_defl_rms"]
-    mets["tyre_load_ratio_rms"] = mets["tyre_load_rms"] / static_wheel_loads(model)[None]
+    mets["tyre_load_ratio_rms"] = mets["tyre_load_rms"] / static_wheel_loads(model)
     mets["natural_freq_hz"] = fn
     mets["front_ride_freq_hz"], mets["rear_ride_freq_hz"] = ride_frequencies(model)
     g = spectral_constraints(mets, limits)

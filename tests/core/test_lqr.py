@@ -120,9 +120,9 @@ def test_bad_control_weight_raises(model, r):
 
 @pytest.mark.parametrize("groups, match", [
     ({"seat_accel": 3.0}, "unknown LQR weight 'seat_accel'"),
-    ({"roll": float("nan")}, "'roll'"),
-    ({"pitch": 17.0}, "'pitch'"),
-    ({"pitch": -7.0}, "'pitch'"),
+    ({"roll": float("nan")}, r"^lqr\.log_weight\.roll = nan must be finite"),
+    ({"pitch": 17.0}, r"^lqr\.log_weight\.pitch = 17\.0 must be in \[-6, 16\]"),
+    ({"pitch": -7.0}, r"^lqr\.log_weight\.pitch = -7\.0 must be in \[-6, 16\]"),
 ])
 def test_log_weights_validation(groups, match):
     with pytest.raises(ParameterError, match=match):

@@ -216,8 +216,7 @@ def _evaluate_isolated(x: np.ndarray, cfg: EpisodeConfig, q: np.ndarray, lw: np.
                        method: str, parallel: bool) -> tuple[dict[str, np.ndarray], list[str | None]]:
     """:func:`_evaluate_chunk`, and if linear algebra fails on the chunk, design by design."""
     try:
-        with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
-            return _evaluate_chunk(x, cfg, q, lw, method, parallel)
+        return _evaluate_chunk(x, cfg, q, lw, method, parallel)
     except (np.linalg.LinAlgError, ValueError, OverflowError, FloatingPointError) as exc:
         if isinstance(exc, SuspError):
             raise

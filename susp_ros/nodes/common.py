@@ -124,7 +124,7 @@ class ParamSpec:
         if self.core or self.name.startswith(_CORE_PREFIXES):
             # no descriptor range: rclpy would refuse with its own words before :meth:`check` runs,
             # and the core's words are the ones susp eval uses; the range is stated instead
-            rule = RULES.get(self.name)
+            rule = RULES.get(self.name) or (LOG_WEIGHT_RULE if self.name.startswith("lqr.log_weight.") else None)
             d.type = _PARAM_TYPES.get(type(self.default), ParameterType.PARAMETER_NOT_SET)
             d.additional_constraints = (f"{rule.describe()} (susp_ros.core.rules)" if rule is not None
                                         else "checked by susp_ros.core.rules")

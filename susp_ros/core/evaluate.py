@@ -262,8 +262,7 @@ def _evaluate_isolated(x: np.ndarray, cfg: EpisodeConfig, q: np.ndarray, lw: np.
     """
     law = None if vals is None else _law_without_gain(cfg, len(x), vals)
     try:
-        with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
-            return _evaluate_chunk(x, cfg, q, lw, method, parallel, law)
+        return _evaluate_chunk(x, cfg, q, lw, method, parallel, law)
     except (np.linalg.LinAlgError, ValueError, OverflowError, FloatingPointError) as exc:
         if isinstance(exc, SuspError):
             raise

@@ -101,7 +101,7 @@ class Graph:
         return {"output_dir": str(self.record_dir), "use_sim_time": True}
 
     def start(self, timeout: float = 30.0) -> None:
-        """Start every process and wait until the episode action is available."""
+        """Start every process and wait until the episode action and every node's reset service are there."""
         import rclpy
         from rclpy.action import ActionClient
         from susp_interfaces.action import RunEpisode
@@ -113,24 +113,56 @@ class Graph:
             self.procs["recorder"] = NodeProcess("recorder", ["--ros-args", *rec], self.env,
                                                  self.log_dir / "recorder.log")
         for name in self.node_names:
-            self.procs[name] = NodeProcess(name, self._args(), self.env, self.log_dir / f"{name}.log",
-                                           nice=BACKGROUND_NICE.get(name, 0))
+            # every node starts at full priority (iso_metrics, with the ISO filters' scipy.signal, has the
+            # longest start-up); the background ones are reniced once the graph is up (_renice_background)
+            self.procs[name] = NodeProcess(name, self._args(), self.env, self.log_dir / f"{name}.log")
         if not rclpy.ok():
             rclpy.init()
             self._rclpy_owned = True
         self._node = rclpy.create_node(f"susp_client_{os.getpid()}")
         self._action = ActionClient(self._node, RunEpisode, "/run_episode")
+        # up = the plant's action and every other node's reset service (the plant resets them at an
+        # episode's start, bounded by its reset_timeout; start-up is bounded by ``timeout`` here)
+        from susp_interfaces.srv import ResetEpisode
+
+        from .nodes.common import reset_service_name
+
+        resets = {n: self._node.create_client(ResetEpisode, reset_service_name(n))
+                  for n in self.node_names if n != "plant"}
         t0 = time.monotonic()
-        while not self._action.server_is_ready():
-            self._check_alive()
-            if time.monotonic() - t0 > timeout:
-                raise GraphError(f"the plant's /run_episode action did not appear within {timeout} s "
-                                 f"(logs in {self.log_dir})")
-            rclpy.spin_once(self._node, timeout_sec=0.02)
+        try:
+            while not (self._action.server_is_ready() and all(c.service_is_ready() for c in resets.values())):
+                self._check_alive()
+                if time.monotonic() - t0 > timeout:
+                    missing = ([] if self._action.server_is_ready() else ["the plant's /run_episode action"]) + [
+                        reset_service_name(n) for n, c in resets.items() if not c.service_is_ready()]
+                    raise GraphError(f"{', '.join(missing)} did not appear within {timeout} s "
+                                     f"(logs in {self.log_dir})")
+                rclpy.spin_once(self._node, timeout_sec=0.02)
+        finally:
+            for c in resets.values():
+                self._node.destroy_client(c)
+        self._renice_background()
         if self.record_dir is not None:
             self._wait_recorder(timeout - (time.monotonic() - t0))
         else:
             self._settle_outside_readers()
+
+    def _renice_background(self) -> None:
+        """Lower the priority of every thread of the :data:`BACKGROUND_NICE` nodes (Linux nice is per thread)."""
+        for name, inc in BACKGROUND_NICE.items():
+            proc = self.procs.get(name)
+            if proc is None or not inc:
+                continue
+            try:
+                tids = [int(t) for t in os.listdir(f"/proc/{proc.pid}/task")]
+            except OSError:  # not Linux, or the process is gone (_check_alive reports that)
+                continue
+            for tid in tids:
+                try:
+                    os.setpriority(os.PRIO_PROCESS, tid, min(19, os.getpriority(os.PRIO_PROCESS, tid) + inc))
+                except OSError:
+                    pass
 
     def _outside_readers(self) -> list[str]:
         """Nodes outside this graph (``ros2 topic echo``, a recorder started by hand) reading its topics."""

@@ -36,7 +36,7 @@ from susp_interfaces.action import RunEpisode
 from susp_interfaces.msg import ActuatorCommand, EpisodeResult, RoadInput, VehicleState
 from susp_interfaces.srv import ResetEpisode
 
-from ..core.discretize import discretize
+from ..core.discretize import discretize_model
 from ..core.model import OUT, build_model, output_matrices
 from ..core.simulate import Stepper
 from .common import (
@@ -53,6 +53,7 @@ from .common import (
     ParamSpec,
     SuspNode,
     clock_qos,
+    core_spec,
     flush,
     lockstep_qos,
     reset_service_name,
@@ -67,7 +68,7 @@ _ACC = [OUT["seat_acc"], OUT["body_acc"]]
 _JERK = [OUT["seat_jerk"], OUT["body_jerk"]]
 SPECS: list[ParamSpec] = VEHICLE_SPECS + DESIGN_SPECS + [
     ParamSpec("rate", 1000.0, "plant integration rate 1/dt [Hz]", 10.0, 100000.0, positive=True, read_only=True),
-    ParamSpec("duration", 10.0, "default episode duration when a goal gives 0 [s]", 0.001, 3600.0, positive=True),
+    core_spec("duration", 10.0, "default episode duration when a goal gives 0 [s]"),
     ParamSpec("mode", "passive", "passive (no actuator) or active (LQR commands from the controller node)",
               choices=("passive", "active")),
     ParamSpec("lockstep", True, "advance a step only when its inputs arrived (deterministic)", read_only=True),
@@ -170,7 +171,7 @@ class PlantNode(SuspNode):
         try:
             vehicle = self.vehicle()
             model = build_model(vehicle, [design])
-            disc = discretize(model.A, model.B, model.G, 1.0 / rate)
+            disc = discretize_model(model, 1.0 / rate)  # road-rate input too (tyre damping)
             cx, dq, df = output_matrices(model)
         except Exception as exc:  # noqa: BLE001 - bad parameters end this episode only
             result.result = failed_result(f"model could not be built: {exc}", mode, design, ep_id, 0.0, duration, 0)

@@ -30,6 +30,7 @@ NODES = {
     "evaluator": "susp_ros.nodes.evaluator",
     "recorder": "susp_ros.nodes.recorder",
     "player": "susp_ros.nodes.player",
+    "graph_container": "susp_ros.nodes.container",
 }
 
 LAUNCHER = '''#!/usr/bin/env python3

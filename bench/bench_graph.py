@@ -1,6 +1,6 @@
 """Real-time factor of a 10 s episode through the separate node processes (lockstep), and start-up.
 
-    python bench/bench_graph.py [--duration 10] [--repeat 2] [--startup 3] [--startup-only]
+    python bench/bench_graph.py [--duration 10] [--repeat 2] [--startup 3] [--startup-only] [--composed]
 
 Starts road_profile, plant, controller and iso_metrics as processes over DDS
 (localhost, own domain id), runs passive and active episodes with the
@@ -80,33 +80,40 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=2)
     ap.add_argument("--startup", type=int, default=3, help="start-up runs (0: none)")
     ap.add_argument("--startup-only", action="store_true", help="measure start-up only")
+    ap.add_argument("--composed", action="store_true",
+                    help="also the four nodes composed in one process (graph_container), side by side")
     a = ap.parse_args()
     if a.startup:
         startup(a.startup)
     if a.startup_only:
         return
     d = PAPER_DESIGNS["paper-ga-active"]
-    rows = []
-    with Graph() as g:
-        eid = 1
-        for mode, rate in (("passive", 1000.0), ("active", 1000.0), ("active", 100.0)):
-            g.set_design(d, mode)
-            g.set_parameters("controller", {"rate": rate})
-            best = float("inf")
-            for _ in range(a.repeat):
-                t0 = time.perf_counter()
-                r = g.run_episode(eid, a.duration)
-                best = min(best, time.perf_counter() - t0)
-                eid += 1
-                assert r["error"] is None, r["error"]
-            t0 = time.perf_counter()
-            evaluate([d], EpisodeConfig(mode=mode, duration=a.duration, controller_rate=rate), method="stepper")
-            base = time.perf_counter() - t0
-            rows.append((mode, rate, best, a.duration / best, base, a.duration / base))
-    print("| mode | controller (Hz) | graph wall (s) | graph RTF | in-process stepper (s) | stepper RTF |")
-    print("|---|---|---|---|---|---|")
-    for mode, rate, w, rtf, b, brtf in rows:
-        print(f"| {mode} | {rate:g} | {w:.2f} | {rtf:.2f}x | {b:.3f} | {brtf:.0f}x |")
+    cases = (("passive", 1000.0), ("active", 1000.0), ("active", 100.0))
+    walls: dict[tuple[bool, str, float], float] = {}
+    # both layouts alternate, round by round, so that a change in the machine's load hits both alike
+    for _round in range(a.repeat):
+        for composed in ((False, True) if a.composed else (False,)):
+            with Graph(composed=composed) as g:
+                for eid, (mode, rate) in enumerate(cases, start=1):
+                    g.set_design(d, mode)
+                    g.set_parameters("controller", {"rate": rate})
+                    t0 = time.perf_counter()
+                    r = g.run_episode(eid, a.duration)
+                    w = time.perf_counter() - t0
+                    assert r["error"] is None, r["error"]
+                    key = (composed, mode, rate)
+                    walls[key] = min(walls.get(key, float("inf")), w)
+    print(f"best of {a.repeat} (load average {os.getloadavg()[0]:.1f})")
+    print("| mode | controller (Hz) | processes: wall (s) / RTF | composed: wall (s) / RTF | in-process stepper RTF |")
+    print("|---|---|---|---|---|")
+    for mode, rate in cases:
+        t0 = time.perf_counter()
+        evaluate([d], EpisodeConfig(mode=mode, duration=a.duration, controller_rate=rate), method="stepper")
+        base = time.perf_counter() - t0
+        sep = walls[(False, mode, rate)]
+        comp = walls.get((True, mode, rate))
+        cc = f"{comp:.2f} / {a.duration / comp:.2f}x" if comp else "-"
+        print(f"| {mode} | {rate:g} | {sep:.2f} / {a.duration / sep:.2f}x | {cc} | {a.duration / base:.0f}x |")
 
 
 if __name__ == "__main__":

@@ -57,12 +57,18 @@ class Graph:
     nodes : which graph nodes to start
     controller_cmd : a command line started in place of the ``controller`` node (a
         third-party controller, see docs/controller_contract.md); it gets no parameter files
+    composed : run the four graph nodes in one ``graph_container`` process (ROS 2 composition;
+        the same node names, parameters and topics) instead of one process each
     """
 
     def __init__(self, params_files: Sequence[str | Path] = (), domain_id: int | None = None,
                  log_dir: str | Path | None = None, record_dir: str | Path | None = None,
-                 nodes: Sequence[str] = GRAPH_NODES, controller_cmd: Sequence[str] | None = None) -> None:
+                 nodes: Sequence[str] = GRAPH_NODES, controller_cmd: Sequence[str] | None = None,
+                 composed: bool = False) -> None:
         self.controller_cmd = list(controller_cmd) if controller_cmd else None
+        if composed and (set(nodes) != set(GRAPH_NODES) or self.controller_cmd):
+            raise GraphError("composed runs the four graph nodes together: no node subset, no own controller")
+        self.composed = composed
         self.env = ros_env(domain_id)
         os.environ["ROS_DOMAIN_ID"] = self.env["ROS_DOMAIN_ID"]
         discovery_defaults(os.environ)
@@ -114,7 +120,10 @@ class Graph:
                    for a in ("-p", f"{k}:={str(v).lower() if isinstance(v, bool) else v}")]
             self.procs["recorder"] = NodeProcess("recorder", ["--ros-args", *rec], self.env,
                                                  self.log_dir / "recorder.log")
-        for name in self.node_names:
+        if self.composed:
+            self.procs["graph_container"] = NodeProcess("graph_container", self._args(), self.env,
+                                                        self.log_dir / "graph_container.log")
+        for name in ([] if self.composed else self.node_names):
             if name == "controller" and self.controller_cmd:
                 self.procs[name] = NodeProcess(name, ["--ros-args", "-p", "use_sim_time:=true"], self.env,
                                                self.log_dir / f"{name}.log", argv=self.controller_cmd)

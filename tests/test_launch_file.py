@@ -188,8 +188,13 @@ def test_stand_in_rejects_a_nested_list_as_launch_3_4_does():
 
 def test_declared_arguments(description):
     args = _args(description)
-    assert set(args) == {"design", "record", "bag_dir"}
+    assert set(args) == {"design", "record", "bag_dir", "law"}
     assert args["record"].default_value == "false"
+    from susp_ros.core.control import LAWS
+    from susp_ros.nodes.controller import SPECS
+    law = next(s for s in SPECS if s.name == "law")
+    assert args["law"].default_value == law.default  # the node's own default: launching changes nothing
+    assert all(name in args["law"].description for name in LAWS)
     for a in args.values():
         assert a.description
 
@@ -216,7 +221,8 @@ def test_parameter_files_are_the_graphs(description, design):
     for n in description.entities:
         if isinstance(n, Node) and "condition" not in n.kw:
             assert n.parameter_files(ctx) == want, n.kw["name"]
-            assert n.parameter_dict(ctx) == {}
+            # the controller's law comes from the launch argument `law` (default: the node's default)
+            assert n.parameter_dict(ctx) == ({"law": "lqr"} if n.kw["name"] == "controller" else {})
 
 
 def test_default_design_exists(description):

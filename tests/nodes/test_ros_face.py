@@ -194,3 +194,4 @@ def test_graph_holds_the_best_design_after_a_graph_optimisation(graph, tmp_path)
     held = _get_params(graph, "plant", [f"design.{n}" for n in DESIGN_NAMES])
     assert held == pytest.approx([best[n] for n in DESIGN_NAMES], rel=1e-12)
 
+

@@ -1,0 +1,85 @@
+"""``graph_container``: the four episode nodes in one process (ROS 2 composition, Python).
+
+    graph_container --ros-args --params-file vehicle.yaml --params-file sim.yaml ...
+
+The same node classes as the separate executables (``road_profile``,
+``plant``, ``controller``, ``iso_metrics``), with their own names,
+parameters, topics and services, share one process: the nodes' executor
+callbacks run on one multi-threaded executor and every lockstep lane keeps its
+own thread.  Messages still go through the middleware, so ``ros2 node info``,
+``ros2 topic echo``, a recorder and ``ros2 param set`` see exactly the
+separate-process graph.  What one process saves is the cost of waking four
+processes per step; what it costs is that the nodes share one interpreter
+lock.  ``bench/bench_graph.py --composed`` measures both side by side.
+
+rclpy has no component loader for Python nodes, so this executable composes a
+fixed set; a node renamed with ``-r __node:=`` would rename all four, so
+container-wide renames are refused.
+"""
+from __future__ import annotations
+
+import os
+import sys
+from collections.abc import Sequence
+
+import rclpy
+from rclpy.exceptions import ParameterException
+from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+
+from ..core.errors import SuspError
+from ..rosenv import discovery_defaults
+from .common import check_params_files
+
+NODE = "graph_container"
+#: the composed nodes, in start order (the plant last, so its resets find the others' services)
+COMPOSED = ("road_profile", "controller", "iso_metrics", "plant")
+
+
+def _classes() -> dict[str, tuple[type, list]]:
+    from . import controller, iso_metrics, plant, road_profile
+
+    return {"road_profile": (road_profile.RoadProfileNode, road_profile.SPECS),
+            "controller": (controller.ControllerNode, controller.SPECS),
+            "iso_metrics": (iso_metrics.IsoMetricsNode, iso_metrics.SPECS),
+            "plant": (plant.PlantNode, plant.SPECS)}
+
+
+def main(args: Sequence[str] | None = None) -> int:
+    argv = list(sys.argv if args is None else args)
+    if any(a.startswith("__node:=") or a.startswith("__name:=") for a in argv):
+        print(f"{NODE}: error: a container-wide node rename would give its four nodes one name; "
+              "use the separate executables to rename a node", file=sys.stderr)
+        return 2
+    classes = _classes()
+    try:
+        for name in COMPOSED:
+            check_params_files(argv, list(classes[name][1]), name)
+    except SuspError as exc:
+        print(f"{NODE}: error: {exc}", file=sys.stderr)
+        return 2
+    discovery_defaults(os.environ)
+    rclpy.init(args=argv)
+    nodes = []
+    try:
+        ex = MultiThreadedExecutor(num_threads=4)
+        for name in COMPOSED:
+            node = classes[name][0]()
+            nodes.append(node)
+            ex.add_node(node)
+        ex.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except SuspError as exc:
+        print(f"{NODE}: error: {exc}", file=sys.stderr)
+        return 2
+    except ParameterException as exc:
+        print(f"{NODE}: error: bad parameter: {exc}", file=sys.stderr)
+        return 2
+    finally:
+        for node in reversed(nodes):
+            try:
+                node.destroy_node()
+            except Exception:  # noqa: BLE001 - already shutting down
+                pass
+        rclpy.try_shutdown()
+    return 0

@@ -1,5 +1,5 @@
 # The paper's Table 3 design paper-ga-active (active). design.* and mode belong to the plant.
-plant:
+/**/plant:
   ros__parameters:
     mode: active
     design:

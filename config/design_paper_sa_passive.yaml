@@ -1,5 +1,5 @@
 # The paper's Table 3 design paper-sa-passive (passive). design.* and mode belong to the plant.
-plant:
+/**/plant:
   ros__parameters:
     mode: passive
     design:

@@ -1,5 +1,5 @@
 # Default LQR of the active suspension: log10 of the diagonal of the state weight Q, R = r I.
-controller:
+/**/controller:
   ros__parameters:
     rate: 1000.0  # Hz, must divide the plant rate
     force_limit: 0.0  # N, 0 = unlimited (the paper's 25 N is far too small to matter)

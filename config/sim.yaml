@@ -1,5 +1,5 @@
 # Simulation settings of the plant (owner of the clock) and the metrics node.
-plant:
+/**/plant:
   ros__parameters:
     rate: 1000.0  # Hz
     duration: 10.0  # s
@@ -7,6 +7,6 @@ plant:
     lockstep: true
     realtime: false
     rate_factor: 1.0
-iso_metrics:
+/**/iso_metrics:
   ros__parameters:
     alpha: 10000.0  # penalty factor of eq. 17

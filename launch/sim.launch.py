@@ -4,7 +4,9 @@
 
 Arguments: ``design`` (stem of config/design_<name>.yaml, default
 paper_ga_passive; the file also sets the plant's mode), ``record``
-(true: also start the MCAP recorder), ``bag_dir`` (recorder output).
+(true: also start the MCAP recorder), ``bag_dir`` (recorder output), ``namespace``
+(e.g. /g0: every node, topic, service and the action in that namespace, the graph's
+clock on <namespace>/clock, so that several graphs share one ROS domain).
 Then run an episode with the plant's action, e.g.
 ``ros2 action send_goal /run_episode susp_interfaces/action/RunEpisode "{episode_id: 1, duration: 10.0}" --feedback``.
 
@@ -35,8 +37,15 @@ def generate_launch_description():
         _config("sim.yaml"),
         PathJoinSubstitution([FindPackageShare("susp_ros"), "config", ["design_", design, ".yaml"]]),
     ]
-    nodes = [Node(package="susp_ros", executable=n, name=n, parameters=params, output="screen") for n in NODES]
-    recorder = Node(package="susp_ros", executable="recorder", name="recorder", output="screen",
+    ns = LaunchConfiguration("namespace")
+    # rclpy's time source subscribes to the absolute /clock: "clock" resolves in the node's namespace
+    clock = [("/clock", "clock")]
+    nodes = [Node(package="susp_ros", executable=n, name=n, namespace=ns, parameters=params, output="screen",
+                  remappings=clock) for n in NODES]
+    recorded = ("/clock", "/road_input", "/vehicle_state", "/actuator_command", "/iso_metrics/progress",
+                "/episode_result")
+    recorder = Node(package="susp_ros", executable="recorder", name="recorder", namespace=ns, output="screen",
+                    remappings=[(t, t[1:]) for t in recorded],
                     parameters=[{"use_sim_time": True, "output_dir": LaunchConfiguration("bag_dir")}],
                     condition=IfCondition(LaunchConfiguration("record")))
     return LaunchDescription([
@@ -45,6 +54,7 @@ def generate_launch_description():
                                           "paper_sa_passive, paper_sa_active"),
         DeclareLaunchArgument("record", default_value="false", description="also record MCAP bags"),
         DeclareLaunchArgument("bag_dir", default_value="bags", description="recorder output directory"),
+        DeclareLaunchArgument("namespace", default_value="", description="ROS namespace of the graph, e.g. /g0"),
         *nodes,
         recorder,
     ])

@@ -4,8 +4,12 @@
 install: it starts ``road_profile``, ``plant``, ``controller`` and
 ``iso_metrics`` (and optionally a ``recorder``) as separate processes with the
 installed YAML parameter files, each with ``use_sim_time``.  A small client
-node in this process calls the plant's ``/run_episode`` action and the
+node in this process calls the plant's ``run_episode`` action and the
 nodes' parameter services.  Everything stops on exit, Ctrl-C included.
+
+With ``namespace="/g0"`` every node runs in that namespace (``/g0/plant``,
+``/g0/vehicle_state``, ``/g0/run_episode``) and the graph's clock is
+``/g0/clock``, so several graphs run side by side in one ROS domain.
 """
 from __future__ import annotations
 
@@ -19,9 +23,9 @@ from typing import Any
 from .config import config_dir
 from .core.errors import SuspError
 from .core.params import Design
-from .rosenv import NodeProcess, discovery_defaults, ros_env
+from .rosenv import CLOCK_TOPIC, NodeProcess, discovery_defaults, namespace_args, normalize_namespace, ros_env
 
-__all__ = ["Graph", "GraphError", "GRAPH_NODES", "design_params_file"]
+__all__ = ["Graph", "GraphError", "GRAPH_NODES", "design_params_file", "run_episodes_parallel"]
 
 GRAPH_NODES = ("road_profile", "plant", "controller", "iso_metrics")
 #: niceness of the nodes off the lockstep critical path (iso_metrics reads the state from a deep
@@ -35,12 +39,15 @@ class GraphError(SuspError, RuntimeError):
 
 
 def design_params_file(design: Design, mode: str, path: Path, extra: Mapping[str, Mapping[str, Any]] | None = None) -> Path:
-    """Write a ROS parameter file giving ``design`` and ``mode`` to the plant (their one owner)."""
+    """Write a ROS parameter file giving ``design`` and ``mode`` to the plant (their one owner).
+
+    Sections are ``/**/<node>``: they apply to the node in any namespace (a graph in /g0 too).
+    """
     import yaml
 
-    data: dict[str, Any] = {"plant": {"ros__parameters": {"design": design.as_dict(), "mode": mode}}}
+    data: dict[str, Any] = {"/**/plant": {"ros__parameters": {"design": design.as_dict(), "mode": mode}}}
     for node, params in (extra or {}).items():
-        data.setdefault(node, {"ros__parameters": {}})["ros__parameters"].update(params)
+        data.setdefault(f"/**/{node}", {"ros__parameters": {}})["ros__parameters"].update(params)
     path.write_text(yaml.safe_dump(data, sort_keys=False))
     return path
 
@@ -55,11 +62,13 @@ class Graph:
     log_dir : where each node's output goes (default: a temporary directory)
     record_dir : if given, also start a ``recorder`` writing one MCAP bag per episode there
     nodes : which graph nodes to start
+    namespace : ROS namespace of every node of this graph ("" = the root), e.g. "/g0"
     """
 
     def __init__(self, params_files: Sequence[str | Path] = (), domain_id: int | None = None,
                  log_dir: str | Path | None = None, record_dir: str | Path | None = None,
-                 nodes: Sequence[str] = GRAPH_NODES) -> None:
+                 nodes: Sequence[str] = GRAPH_NODES, namespace: str = "") -> None:
+        self.namespace = normalize_namespace(namespace)
         self.env = ros_env(domain_id)
         os.environ["ROS_DOMAIN_ID"] = self.env["ROS_DOMAIN_ID"]
         discovery_defaults(os.environ)
@@ -93,7 +102,11 @@ class Graph:
         args = ["--ros-args"]
         for f in self.params_files:
             args += ["--params-file", f]
-        return args + list(extra)
+        return args + namespace_args(self.namespace) + list(extra)
+
+    def name(self, relative: str) -> str:
+        """Fully qualified name of a topic, service, action or node of this graph (``"plant"`` -> ``/g0/plant``)."""
+        return f"{self.namespace}/{relative.lstrip('/')}"
 
     def start(self, timeout: float = 30.0) -> None:
         """Start every process and wait until the episode action is available."""
@@ -103,8 +116,14 @@ class Graph:
 
         if self.record_dir is not None:  # the recorder first, so every publisher finds it
             self.record_dir.mkdir(parents=True, exist_ok=True)
+            from .nodes.recorder import DEFAULT_TOPICS
+            # the recorder's topics are absolute; in a namespaced graph they are remapped into the
+            # namespace, and the bags keep the canonical names (/vehicle_state, ...)
+            remaps = [a for t in DEFAULT_TOPICS if self.namespace and t != CLOCK_TOPIC
+                      for a in ("-r", f"{t}:={self.namespace}{t}")]
             self.procs["recorder"] = NodeProcess(
-                "recorder", ["--ros-args", "-p", f"output_dir:={self.record_dir}", "-p", "use_sim_time:=true"],
+                "recorder", ["--ros-args", "-p", f"output_dir:={self.record_dir}", "-p", "use_sim_time:=true",
+                             *namespace_args(self.namespace), *remaps],
                 self.env, self.log_dir / "recorder.log")
         for name in self.node_names:
             self.procs[name] = NodeProcess(name, self._args(), self.env, self.log_dir / f"{name}.log",
@@ -112,13 +131,13 @@ class Graph:
         if not rclpy.ok():
             rclpy.init()
             self._rclpy_owned = True
-        self._node = rclpy.create_node(f"susp_client_{os.getpid()}")
-        self._action = ActionClient(self._node, RunEpisode, "/run_episode")
+        self._node = rclpy.create_node(f"susp_client_{os.getpid()}_{id(self) % 100000}")
+        self._action = ActionClient(self._node, RunEpisode, self.name("run_episode"))
         t0 = time.monotonic()
         while not self._action.server_is_ready():
             self._check_alive()
             if time.monotonic() - t0 > timeout:
-                raise GraphError(f"the plant's /run_episode action did not appear within {timeout} s "
+                raise GraphError(f"the plant's {self.name('run_episode')} action did not appear within {timeout} s "
                                  f"(logs in {self.log_dir})")
             rclpy.spin_once(self._node, timeout_sec=0.1)
         if self.record_dir is not None:
@@ -137,8 +156,8 @@ class Graph:
         while time.monotonic() - t0 < max(timeout, 1.0):
             self._check_alive()
             ready = True
-            for topic, pub in (("/vehicle_state", "plant"), ("/road_input", "road_profile"),
-                               ("/clock", "plant"), ("/actuator_command", "controller")):
+            for topic, pub in ((self.name("vehicle_state"), "plant"), (self.name("road_input"), "road_profile"),
+                               (self.name("clock"), "plant"), (self.name("actuator_command"), "controller")):
                 if pub not in self.node_names:
                     continue
                 subs = self._node.get_subscriptions_info_by_topic(topic)
@@ -212,6 +231,13 @@ class Graph:
         self._spin_until(rfut, timeout, f"episode {episode_id} did not finish within {timeout} s")
         return result_from_msg(rfut.result().result.result)
 
+    def send_episode(self, episode_id: int, duration: float = 0.0) -> Any:
+        """Send an episode goal without waiting (see :func:`run_episodes_parallel`); return the goal future."""
+        from susp_interfaces.action import RunEpisode
+
+        self._last_episode = int(episode_id)
+        return self._action.send_goal_async(RunEpisode.Goal(episode_id=int(episode_id), duration=float(duration)))
+
     def _spin_until(self, fut: Any, timeout: float, what: str) -> None:
         import rclpy
 
@@ -233,7 +259,7 @@ class Graph:
 
         client = self._param_clients.get(node)
         if client is None:
-            client = self._param_clients[node] = AsyncParameterClient(self._node, node)
+            client = self._param_clients[node] = AsyncParameterClient(self._node, self.name(node))
         t0 = time.monotonic()
         while not client.services_are_ready():
             if time.monotonic() - t0 > timeout:
@@ -263,3 +289,42 @@ class Graph:
         bad = [(k, r) for (k, (ok, r)) in zip(vals, res) if not ok]
         if bad:
             raise GraphError(f"node 'plant' rejected {bad[0][0]}: {bad[0][1]}")
+
+
+def run_episodes_parallel(jobs: Sequence[tuple["Graph", int, float]], timeout: float = 600.0) -> list[dict[str, Any]]:
+    """Run one episode on each of several graphs (``(graph, episode_id, duration)``) at the same time.
+
+    Returns the result dicts in the order of ``jobs``.
+
+    Raises
+    ------
+    GraphError
+        If a goal is rejected or not every result arrives within ``timeout``.
+    """
+    from rclpy.executors import SingleThreadedExecutor
+
+    from .nodes.convert import result_from_msg
+
+    ex = SingleThreadedExecutor()
+    nodes = list({id(g): g._node for g, _, _ in jobs}.values())
+    for n in nodes:
+        ex.add_node(n)
+    try:
+        goals = [g.send_episode(eid, dur) for g, eid, dur in jobs]
+        results: list[Any] = [None] * len(jobs)
+        t0 = time.monotonic()
+        while any(r is None or not r.done() for r in results):
+            if time.monotonic() - t0 > timeout:
+                raise GraphError(f"episodes did not finish within {timeout} s")
+            ex.spin_once(timeout_sec=0.05)
+            for i, gf in enumerate(goals):
+                if results[i] is None and gf.done():
+                    if not gf.result().accepted:
+                        raise GraphError(f"graph {jobs[i][0].namespace or '/'} rejected episode {jobs[i][1]}")
+                    results[i] = gf.result().get_result_async()
+            for g, _, _ in jobs:
+                g._check_alive()
+        return [result_from_msg(r.result().result.result) for r in results]
+    finally:
+        for n in nodes:
+            ex.remove_node(n)

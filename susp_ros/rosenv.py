@@ -8,6 +8,7 @@ do not hear each other.  No ROS import here: usable before rclpy starts.
 from __future__ import annotations
 
 import os
+import re
 import shutil
 import signal
 import subprocess
@@ -17,12 +18,14 @@ from collections.abc import Mapping, MutableMapping, Sequence
 from pathlib import Path
 
 __all__ = ["ros_env", "discovery_defaults", "discovery_profile", "pick_domain_id", "exe_path", "NodeProcess",
-           "PACKAGE"]
+           "PACKAGE", "normalize_namespace", "namespace_args", "CLOCK_TOPIC"]
 
 PACKAGE = "susp_ros"
 #: Fast DDS profile with faster participant announcements (config/fastdds_discovery.xml)
 DISCOVERY_PROFILE = "fastdds_discovery.xml"
 _PROFILE_VARS = ("FASTRTPS_DEFAULT_PROFILES_FILE", "FASTDDS_DEFAULT_PROFILES_FILE")
+#: the one absolute name of the graph: rclpy's TimeSource (use_sim_time) subscribes to it
+CLOCK_TOPIC = "/clock"
 
 
 def discovery_profile(env: Mapping[str, str] | None = None) -> Path | None:
@@ -53,6 +56,31 @@ def discovery_defaults(env: MutableMapping[str, str]) -> MutableMapping[str, str
         if profile is not None:
             env["FASTRTPS_DEFAULT_PROFILES_FILE"] = str(profile)
     return env
+
+
+def normalize_namespace(ns: str | None) -> str:
+    """``"g0"``, ``"/g0/"`` -> ``"/g0"``; ``""``, ``"/"``, None -> ``""`` (the root namespace).
+
+    Raises
+    ------
+    ConfigError
+        If ``ns`` is not a valid ROS namespace.
+    """
+    s = (ns or "").strip().strip("/")
+    if not s:
+        return ""
+    if not all(re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", part) for part in s.split("/")):
+        from .core.errors import ConfigError
+        raise ConfigError(f"namespace {ns!r} is not a valid ROS namespace (letters, digits, _; no leading digit)")
+    return "/" + s
+
+
+def namespace_args(ns: str | None) -> list[str]:
+    """ROS arguments (after ``--ros-args``) that put a graph node into namespace ``ns``, own clock included."""
+    ns = normalize_namespace(ns)
+    if not ns:
+        return []
+    return ["-r", f"__ns:={ns}", "-r", f"{CLOCK_TOPIC}:={ns}{CLOCK_TOPIC}"]
 
 
 _PICKED: list[int] = []

@@ -29,6 +29,8 @@ def register(sub: Any) -> None:
     p.add_argument("--record", metavar="DIR", default=None, help="also record the episode as an MCAP bag in DIR")
     p.add_argument("--episode-id", type=int, default=1)
     p.add_argument("--log-dir", default=None, help="keep each node's log here")
+    p.add_argument("--namespace", default="", help="ROS namespace of the graph (e.g. /g0: /g0/plant, "
+                                                   "/g0/run_episode, clock /g0/clock)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run)
 
@@ -44,9 +46,11 @@ def run(args: argparse.Namespace) -> int:
         extra = {"plant": {"realtime": bool(args.realtime), "rate_factor": float(args.rate_factor)}}
         dfile = design_params_file(design, mode, Path(tmp) / "design.yaml", extra)
         t0 = time.monotonic()
-        with Graph(params_files=[*args.params_file, dfile], log_dir=args.log_dir, record_dir=args.record) as g:
+        with Graph(params_files=[*args.params_file, dfile], log_dir=args.log_dir, record_dir=args.record,
+                   namespace=args.namespace) as g:
             if not args.json:
-                print(f"susp sim: graph up (ROS_DOMAIN_ID={g.env['ROS_DOMAIN_ID']}); running {label} ({mode}), "
+                print(f"susp sim: graph up (ROS_DOMAIN_ID={g.env['ROS_DOMAIN_ID']}"
+                      f"{', namespace ' + g.namespace if g.namespace else ''}); running {label} ({mode}), "
                       f"{args.duration:g} s", file=sys.stderr)
             r = g.run_episode(args.episode_id, args.duration, feedback=_progress(args.json))
         wall = time.monotonic() - t0

@@ -43,28 +43,33 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from ..core.errors import ConfigError, SuspError
 from ..core.lqr import DEFAULT_LOG_WEIGHTS, WEIGHT_GROUPS
 from ..core.params import DESIGN_BOUNDS, DESIGN_NAMES, Design, Vehicle, load_params_file
-from ..rosenv import discovery_defaults
+from ..rosenv import CLOCK_TOPIC, discovery_defaults, namespace_args, normalize_namespace
 
 __all__ = [
     "TOPIC_CLOCK", "TOPIC_ROAD", "TOPIC_STATE", "TOPIC_COMMAND", "TOPIC_PROGRESS", "TOPIC_RESULT",
     "TOPIC_OPT_PROGRESS", "ParamSpec", "SuspNode", "lockstep_qos", "result_qos", "small_qos", "progress_qos",
     "VEHICLE_SPECS", "DESIGN_SPECS", "LQR_SPECS", "run_node", "EPISODE_ACTION", "reset_service_name", "Lane",
-    "unmatched", "wait_matched", "flush", "FLUSH_SPEC",
+    "unmatched", "wait_matched", "flush", "FLUSH_SPEC", "normalize_namespace", "namespace_args",
 ]
 
-TOPIC_CLOCK = "/clock"
-TOPIC_ROAD = "/road_input"
-TOPIC_STATE = "/vehicle_state"
-TOPIC_COMMAND = "/actuator_command"
-TOPIC_PROGRESS = "/iso_metrics/progress"
-TOPIC_RESULT = "/episode_result"
-TOPIC_OPT_PROGRESS = "/optimizer/progress"
-EPISODE_ACTION = "/run_episode"
+# Names are relative: they resolve in the node's namespace, so that a graph started with
+# ``--ros-args -r __ns:=/g0`` has /g0/plant, /g0/vehicle_state, /g0/run_episode and several graphs
+# run side by side in one domain.  /clock is the exception: rclpy's TimeSource (use_sim_time)
+# subscribes to the absolute "/clock", so a namespaced graph remaps it for every node
+# (``-r /clock:=/g0/clock``, :func:`susp_ros.rosenv.namespace_args`).
+TOPIC_CLOCK = CLOCK_TOPIC
+TOPIC_ROAD = "road_input"
+TOPIC_STATE = "vehicle_state"
+TOPIC_COMMAND = "actuator_command"
+TOPIC_PROGRESS = "iso_metrics/progress"
+TOPIC_RESULT = "episode_result"
+TOPIC_OPT_PROGRESS = "optimizer/progress"
+EPISODE_ACTION = "run_episode"
 
 
 def reset_service_name(node_name: str) -> str:
-    """Service through which the plant resets node ``node_name`` for an episode."""
-    return f"/{node_name}/reset_episode"
+    """Service through which the plant resets node ``node_name`` for an episode (in the plant's namespace)."""
+    return f"{node_name}/reset_episode"
 
 
 def lockstep_qos(depth: int = 10000) -> QoSProfile:
@@ -346,7 +351,8 @@ def unmatched(node: Node, pubs: Sequence[tuple[Any, str]]) -> list[str]:
     subscriber matched, so a node waits until this is empty before an episode
     starts: a recorder or ``ros2 topic echo`` started first gets every message.
     """
-    return [t for pub, t in pubs if pub.get_subscription_count() < node.count_subscribers(t)]
+    # the publisher's own (expanded and remapped) name: count_subscribers() does not remap
+    return [t for pub, t in pubs if pub.get_subscription_count() < node.count_subscribers(pub.topic_name)]
 
 
 #: the parameter of every episode node that bounds its end-of-episode flush
@@ -381,7 +387,7 @@ def flush(node: Any, pubs: Sequence[tuple[Any, str]], timeout: float, what: str 
     late = []
     for pub, topic in pubs:
         try:
-            readers = node.get_subscriptions_info_by_topic(topic)
+            readers = node.get_subscriptions_info_by_topic(pub.topic_name)
         except Exception:  # noqa: BLE001 - shutting down
             return late
         if all(r.node_name in GRAPH_READERS for r in readers):
@@ -419,7 +425,8 @@ def _params_files(argv: Sequence[str]) -> list[str]:
 def check_params_files(argv: Sequence[str], specs: Iterable[ParamSpec], node_name: str) -> None:
     """Validate ``--params-file`` arguments before rclpy reads them.
 
-    Sections for this node (``node_name`` or ``/node_name``) may only hold
+    Sections for this node (``node_name``, ``/node_name`` or ``/**/node_name``, the node in any
+    namespace, as the installed files write it) may only hold
     this node's parameters; shared ``/**`` sections may hold others'.
 
     Raises
@@ -435,7 +442,7 @@ def check_params_files(argv: Sequence[str], specs: Iterable[ParamSpec], node_nam
         with open(f) as fh:
             data = yaml.safe_load(fh)
         for section, body in data.items():
-            own = section in (node_name, "/" + node_name)
+            own = section in (node_name, "/" + node_name, "/**/" + node_name)
             if not own and section not in ("/**", "**"):
                 continue
             flat = _flatten(body["ros__parameters"])
@@ -491,6 +498,12 @@ def run_node(factory: Callable[[], Node], specs: Iterable[ParamSpec], node_name:
     except SuspError as exc:
         print(f"{node_name}: error: {exc}", file=sys.stderr)
         return 2
+    except Exception:
+        # SIGINT shuts the context down from the signal handler; an executor that was between its
+        # ok() check and building its wait set then fails with RCLError ("failed to initialize wait
+        # set: the given context is not valid"): that is the shutdown, not an error
+        if rclpy.ok():
+            raise
     finally:
         if node is not None:
             try:

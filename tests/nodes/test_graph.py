@@ -134,3 +134,29 @@ def test_background_nodes_run_niced(graph):
     for name, proc in graph.procs.items():
         assert nice(proc.pid) == min(19, mine + BACKGROUND_NICE.get(name, 0)), name
     assert BACKGROUND_NICE.get("plant", 0) == 0 and BACKGROUND_NICE.get("controller", 0) == 0
+
+
+def test_two_namespaced_graphs_run_concurrently_and_equal_batch(tmp_path):
+    """Two graphs in /g0 and /g1 of one domain: own nodes, topics, action and clock; concurrent episodes
+    give the batch evaluator's results (1e-9)."""
+    from susp_ros.graph import Graph, run_episodes_parallel
+
+    cases = [("paper-ga-active", "active"), ("paper-sa-passive", "passive")]
+    with Graph(log_dir=tmp_path / "g0", namespace="/g0") as g0, Graph(log_dir=tmp_path / "g1", namespace="g1") as g1:
+        assert (g0.namespace, g1.namespace) == ("/g0", "/g1")
+        names = {(n, ns) for n, ns in g0._node.get_node_names_and_namespaces()}
+        for ns in ("/g0", "/g1"):
+            assert {(n, ns) for n in ("plant", "controller", "road_profile", "iso_metrics")} <= names
+        topics = dict(g0._node.get_topic_names_and_types())
+        for ns in ("/g0", "/g1"):
+            for t in ("vehicle_state", "road_input", "clock", "episode_result"):
+                assert f"{ns}/{t}" in topics, f"{ns}/{t}"
+        for t in ("/vehicle_state", "/clock"):  # nothing of these graphs on the root names (another may be)
+            assert not {i.node_namespace for i in g0._node.get_publishers_info_by_topic(t)} & {"/g0", "/g1"}
+        for g, (name, mode) in zip((g0, g1), cases):
+            g.set_design(PAPER_DESIGNS[name], mode)
+        live = run_episodes_parallel([(g0, 11, 2.0), (g1, 12, 2.0)])
+    for r, (name, mode), eid in zip(live, cases, (11, 12)):
+        assert r["error"] is None
+        assert r["episode_id"] == eid
+        _compare(r, evaluate_one(PAPER_DESIGNS[name], EpisodeConfig(mode=mode, duration=2.0)))

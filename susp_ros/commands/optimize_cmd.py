@@ -23,7 +23,17 @@ def register(sub: Any) -> None:
     p.add_argument("--budget", type=int, default=None, help="maximum evaluations (default: 800)")
     p.add_argument("--pop-size", type=int, default=0, help="population or SA chains (0 = method default)")
     p.add_argument("--backend", choices=("batch", "graph"), default="batch")
-    p.add_argument("--evaluators", type=int, default=2, help="evaluator processes for the batch back-end")
+    p.add_argument("--evaluators", type=int, default=2,
+                   help="evaluator processes to start for the batch back-end; 0 = start none and use the "
+                        "evaluator nodes running on the network (--min-evaluators, --evaluator-pattern)")
+    p.add_argument("--min-evaluators", type=int, default=1,
+                   help="with --evaluators 0: wait for this many evaluator nodes before starting")
+    p.add_argument("--evaluator-pattern", default="*evaluator*",
+                   help="with --evaluators 0: fnmatch pattern on the evaluators' fully qualified node names")
+    p.add_argument("--discovery-timeout", type=float, default=60.0,
+                   help="with --evaluators 0: max wait for --min-evaluators (s)")
+    p.add_argument("--graphs", type=int, default=1,
+                   help="graph back-end: node graphs to start (namespaces /g0, /g1, ...; 1 = one graph in /)")
     p.add_argument("--with-lqr", action="store_true", help="also optimise the LQR weights (active)")
     p.add_argument("--duration", type=float, default=10.0, help="episode duration (s)")
     p.add_argument("--log", default=None, help="trial log to write (JSON lines; default: a temporary file)")
@@ -34,10 +44,17 @@ def register(sub: Any) -> None:
 
 
 def optimize(method: str, mode: str, seed: int, budget: int | None = None, *, backend: str = "batch",
-             evaluators: int = 2, pop_size: int = 0, with_lqr: bool = False, duration: float = 10.0,
+             evaluators: int = 2, min_evaluators: int = 1, evaluator_pattern: str = "*evaluator*",
+             discovery_timeout: float = 60.0, graphs: int = 1, pop_size: int = 0, with_lqr: bool = False,
+             duration: float = 10.0,
              log: str | None = None, resume: str | None = None, log_dir: str | Path | None = None,
              progress: Any = None, timeout: float = 3600.0) -> dict[str, Any]:
     """Run one optimisation through the nodes; return the optimizer's JSON summary.
+
+    ``evaluators=0`` (batch back-end) starts no evaluator: the optimizer discovers the evaluator nodes
+    of this process's ROS domain whose fully qualified name matches ``evaluator_pattern`` and waits for
+    ``min_evaluators`` of them.  ``graphs=N`` (graph back-end) starts N graphs in namespaces /g0 ... and
+    spreads each generation over them.
 
     Raises
     ------
@@ -70,14 +87,26 @@ def optimize(method: str, mode: str, seed: int, budget: int | None = None, *, ba
     logs.mkdir(parents=True, exist_ok=True)
     result_file = logs / f"optimizer_{method}_{mode}_{seed}.json"
     result_file.unlink(missing_ok=True)
-    names = [f"evaluator_{i}" for i in range(max(1, evaluators))]
+    if graphs < 1 or evaluators < 0:
+        raise ParameterError(f"--graphs must be >= 1 and --evaluators >= 0, got {graphs} and {evaluators}")
+    discover = backend == "batch" and evaluators == 0
+    names = [f"evaluator_{i}" for i in range(evaluators)]
     nodes = () if backend == "batch" else ("road_profile", "plant", "controller", "iso_metrics")
-    # a fresh domain per run (unless this process already has a ROS context): processes of an
-    # earlier run whose DDS participants have not timed out yet can never answer this one
+    # a fresh domain per run (unless this process already has a ROS context, or the evaluators are
+    # discovered in the user's domain): processes of an earlier run whose DDS participants have not
+    # timed out yet can never answer this one
     from ..rosenv import pick_domain_id
-    g = Graph(log_dir=logs, nodes=nodes, domain_id=None if rclpy.ok() else pick_domain_id())
+    domain = None if (rclpy.ok() or discover) else pick_domain_id()
+    namespaces = [f"/g{i}" for i in range(graphs)] if backend == "graph" and graphs > 1 else [""]
+    g = Graph(log_dir=logs / namespaces[0].strip("/") if namespaces[0] else logs, nodes=nodes, domain_id=domain,
+              namespace=namespaces[0])
+    more = [Graph(log_dir=logs / ns.strip("/"), nodes=nodes, domain_id=int(g.env["ROS_DOMAIN_ID"]), namespace=ns)
+            for ns in namespaces[1:]]
+    opt = None
     try:
         g.start() if nodes else _start_client(g)
+        for h in more:
+            h.start()
         extra = []
         if backend == "batch":
             for n in names:
@@ -93,7 +122,13 @@ def optimize(method: str, mode: str, seed: int, budget: int | None = None, *, ba
                   "result_file": str(result_file), "episode_duration": duration, "progress_subscribers": 1}
         for k, v in params.items():
             extra += ["-p", f"{k}:={json.dumps(v) if isinstance(v, bool) else v}"]
-        extra += ["-p", "evaluators:=[" + ",".join(names) + "]"]
+        if discover:
+            extra += ["-p", f"evaluator_pattern:={json.dumps(evaluator_pattern)}", "-p", f"min_evaluators:={min_evaluators}",
+                      "-p", f"discovery_timeout:={discovery_timeout}"]
+        elif backend == "batch":
+            extra += ["-p", "evaluators:=[" + ",".join(names) + "]"]
+        if backend == "graph":
+            extra += ["-p", "graphs:=[" + ",".join(ns or "/" for ns in namespaces) + "]"]
         g._node.create_subscription(OptimizerProgress, TOPIC_OPT_PROGRESS,
                                     progress or (lambda m: None), progress_qos())
         opt = NodeProcess("optimizer", ["--ros-args", *extra], g.env, logs / "optimizer.log")
@@ -116,6 +151,10 @@ def optimize(method: str, mode: str, seed: int, budget: int | None = None, *, ba
         summary["trial_log"] = tl
         return summary
     finally:
+        if opt is not None:
+            opt.stop()  # Ctrl-C in the middle: the optimizer goes first (its own session gets no SIGINT)
+        for h in more:
+            h.stop()
         g.stop()
         tmp.cleanup()
 
@@ -133,6 +172,8 @@ def _start_client(g: Any) -> None:
 def run(args: argparse.Namespace) -> int:
     bar = _Bar(quiet=args.json)
     s = optimize(args.method, args.mode, args.seed, args.budget, backend=args.backend, evaluators=args.evaluators,
+                 min_evaluators=args.min_evaluators, evaluator_pattern=args.evaluator_pattern,
+                 discovery_timeout=args.discovery_timeout, graphs=args.graphs,
                  pop_size=args.pop_size, with_lqr=args.with_lqr, duration=args.duration, log=args.log,
                  resume=args.resume, progress=bar)
     bar.close()

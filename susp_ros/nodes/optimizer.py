@@ -8,13 +8,25 @@ while this node spins.  Candidates are evaluated by one of two back-ends
 * ``batch`` (default): each population is split across the evaluator nodes
   named in ``evaluators`` and sent as ``EvaluateDesigns`` goals to
   ``/<name>/evaluate``; a chunk whose evaluator does not answer within
-  ``eval_timeout`` is retried on the other evaluators.
+  ``eval_timeout`` is retried on the other evaluators.  With
+  ``evaluator_pattern`` set (e.g. ``*evaluator*``) the evaluators are instead
+  discovered on the network: every node whose ``<node>/evaluate`` action
+  (type EvaluateDesigns) is served and whose fully qualified name matches the
+  pattern (fnmatch).  The optimiser waits (at most ``discovery_timeout``) for
+  ``min_evaluators`` of them, looks again before every batch (one that joins
+  mid-run is used from the next batch) and splits each batch in proportion
+  to each evaluator's measured speed (designs per second of its last chunks).
 * ``graph``: each candidate goes through the real node graph: the design is
   set on the ``plant`` (its one owner; the plant sends it to the other nodes
   with the episode reset) and, with ``with_lqr``, the LQR weights on the
   ``controller``, through their parameter services; then one episode runs
-  through the plant's ``/run_episode`` action.  At the end the graph is left
-  holding the best design found (and its LQR weights).
+  through the plant's ``run_episode`` action.  With several graph instances
+  (parameter ``graphs``, their namespaces, e.g. ``["/g0", "/g1"]``) the
+  candidates of one generation run in parallel, one episode per graph at a
+  time, each graph taking the next candidate when it is free; candidate i of
+  a batch always gets the same episode id, so the results do not depend on
+  which graph ran it.  At the end every graph is left holding the best design
+  found (and its LQR weights).
 
 Progress is logged and published on ``/optimizer/progress`` after every
 generation / temperature step.  Every trial is appended to ``trial_log``
@@ -42,17 +54,17 @@ from susp_interfaces.action import EvaluateDesigns, RunEpisode
 from susp_interfaces.msg import Design as DesignMsg
 from susp_interfaces.msg import EpisodeResult, OptimizerProgress
 
-from ..core.errors import SuspError
+from ..core.errors import ConfigError, SuspError
 from ..core.params import DESIGN_NAMES
 from ..optim import EvaluationError, ProgressInfo, SearchSpace, TrialLog, run
 from ..optim.runner import METHODS
-from .common import (EPISODE_ACTION, TOPIC_OPT_PROGRESS, ParamSpec, SuspNode, progress_qos, result_qos, run_node,
-                     wait_matched)
+from .common import (EPISODE_ACTION, TOPIC_OPT_PROGRESS, ParamSpec, SuspNode, normalize_namespace, progress_qos,
+                     result_qos, run_node, wait_matched)
 from .convert import result_from_msg, result_to_msg
 
 NODE = "optimizer"
 ACCEPT_TIMEOUT = 3.0  # s: a goal not accepted by then is sent again
-TOPIC_BEST = "/optimizer/best"
+TOPIC_BEST = "optimizer/best"
 SPECS: list[ParamSpec] = [
     ParamSpec("method", "ga", "search method", choices=METHODS),
     ParamSpec("mode", "passive", "suspension evaluated: passive or active (LQR)", choices=("passive", "active")),
@@ -61,6 +73,14 @@ SPECS: list[ParamSpec] = [
     ParamSpec("pop_size", 0, "population (GA, NSGA-II) or chains (SA); 0 = the method's default [-]", 0, 100000),
     ParamSpec("backend", "batch", "evaluation back-end", choices=("batch", "graph")),
     ParamSpec("evaluators", ["evaluator"], "evaluator node names served at /<name>/evaluate (batch back-end)"),
+    ParamSpec("graphs", ["/"], "namespaces of the node graphs of the graph back-end, e.g. [/g0, /g1] "
+              "(/ = the root namespace); candidates are spread over them"),
+    ParamSpec("evaluator_pattern", "", "discover evaluators: fnmatch pattern on the fully qualified node name of "
+              "nodes serving <node>/evaluate, e.g. *evaluator*; empty = use the evaluators list"),
+    ParamSpec("min_evaluators", 1, "with evaluator_pattern: wait for this many evaluators before the run [-]",
+              1, 100000),
+    ParamSpec("discovery_timeout", 60.0, "with evaluator_pattern: max wait for min_evaluators [s]", 0.1, 86400.0,
+              positive=True),
     ParamSpec("with_lqr", False, "also optimise the LQR log10 weights (active mode)"),
     ParamSpec("trial_log", "", "JSON-lines trial log; empty = none"),
     ParamSpec("resume", False, "continue the run recorded in trial_log"),
@@ -97,13 +117,22 @@ class OptimizerNode(SuspNode):
         self._batch_id = 0
         self._episode_id = 0
         self._dead: set[str] = set()
+        self._speed: dict[str, float] = {}  # evaluator -> designs per second (moving average)
+        self._sent_at: dict[str, float] = {}
+        self._took: dict[str, float] = {}  # evaluator -> wall time of its last chunk (goal sent -> result)
         if p["backend"] == "batch":
-            self._eval_clients = {n: ActionClient(self, EvaluateDesigns, f"/{n}/evaluate", callback_group=self._cb)
-                             for n in p["evaluators"]}
+            names = [] if p["evaluator_pattern"] else list(p["evaluators"])
+            self._eval_clients = {n: self._eval_client(n) for n in names}
         else:
-            self._episode = ActionClient(self, RunEpisode, EPISODE_ACTION, callback_group=self._cb)
-            self._param_clients = {n: AsyncParameterClient(self, n, callback_group=self._cb) for n in ("plant", "controller")}
+            self._graphs = [normalize_namespace(ns) for ns in p["graphs"]] or [""]
+            if len(set(self._graphs)) != len(self._graphs):
+                raise ConfigError(f"parameter graphs: namespaces repeat: {list(p['graphs'])}")
+            self._episodes = {ns: ActionClient(self, RunEpisode, f"{ns}/{EPISODE_ACTION}", callback_group=self._cb)
+                              for ns in self._graphs}
+            self._param_clients = {(ns, n): AsyncParameterClient(self, f"{ns}/{n}", callback_group=self._cb)
+                                   for ns in self._graphs for n in ("plant", "controller")}
         self.exit_code = 1
+        self.interrupted = False
         self.done = threading.Event()
         self._worker = threading.Thread(target=self._run, name="optimizer", daemon=True)
         self._worker.start()
@@ -139,14 +168,21 @@ class OptimizerNode(SuspNode):
             self.get_logger().info(f"done: best objective {res.best_objective:.5g} after {res.n_evals} evaluations "
                                    f"({res.wall_time:.1f} s), feasible found: {res.feasible_any}")
             self.exit_code = 0
-        except SuspError as exc:
+        except BaseException as exc:
+            if not self.context.ok():  # SIGINT mid-run: the context went away under a batch; not an error
+                self.interrupted = True
+                return
+            if not isinstance(exc, SuspError):
+                self._crashed(exc)
+                return
             self.get_logger().error(f"optimisation stopped: {exc}")
             if p["result_file"]:
                 Path(p["result_file"]).with_suffix(".error").write_text(str(exc) + "\n")
-        except Exception as exc:  # noqa: BLE001 - report, never hang
-            self.get_logger().error(f"optimisation crashed: {type(exc).__name__}: {exc}")
         finally:
             self.done.set()
+
+    def _crashed(self, exc: BaseException) -> None:  # report, never hang
+        self.get_logger().error(f"optimisation crashed: {type(exc).__name__}: {exc}")
 
     def _wait_progress_subscribers(self, timeout: float = 10.0) -> None:
         """Wait until ``progress_subscribers`` subscribers (e.g. the susp CLI) are matched, then any known one."""
@@ -156,13 +192,59 @@ class OptimizerNode(SuspNode):
             time.sleep(0.02)
         wait_matched(self, [(self._pub_progress, TOPIC_OPT_PROGRESS)], timeout=2.0)
 
-    def _wait_backend(self, timeout: float = 60.0) -> None:
-        t0 = time.monotonic()
-        clients = list(self._eval_clients.values()) if self._p["backend"] == "batch" else [self._episode]
-        while not all(c.server_is_ready() for c in clients):
+    def _eval_client(self, name: str) -> ActionClient:
+        fq = name if name.startswith("/") else f"/{name}"
+        return ActionClient(self, EvaluateDesigns, f"{fq}/evaluate", callback_group=self._cb)
+
+    def _discover(self) -> list[str]:
+        """Add a client for every newly served ``<node>/evaluate`` matching ``evaluator_pattern``; return new ones."""
+        import fnmatch
+
+        pattern = self._p["evaluator_pattern"]
+        if not pattern or self._p["backend"] != "batch":
+            return []
+        suffix, typ = "/evaluate/_action/send_goal", "susp_interfaces/action/EvaluateDesigns_SendGoal"
+        new = []
+        for srv, types in self.get_service_names_and_types():
+            if srv.endswith(suffix) and typ in types:
+                fq = srv[:-len(suffix)]
+                if fq not in self._eval_clients and fq not in self._dead and fnmatch.fnmatchcase(fq, pattern):
+                    self._eval_clients[fq] = self._eval_client(fq)
+                    new.append(fq)
+        if new:
+            self.get_logger().info(f"evaluator(s) joined: {', '.join(new)}")
+        return new
+
+    def _wait_evaluators(self) -> None:
+        """Wait (at most ``discovery_timeout``) until ``min_evaluators`` matching evaluators serve their action."""
+        want, timeout = int(self._p["min_evaluators"]), float(self._p["discovery_timeout"])
+        t0 = last_log = time.monotonic()
+        self.get_logger().info(f"waiting up to {timeout:g} s for {want} evaluator(s) matching "
+                               f"{self._p['evaluator_pattern']!r} (nodes serving <node>/evaluate)")
+        while True:
+            self._discover()
+            ready = sorted(n for n, c in self._eval_clients.items() if c.server_is_ready())
+            if len(ready) >= want:
+                self.get_logger().info(f"{len(ready)} evaluator(s): {', '.join(ready)}")
+                return
             if time.monotonic() - t0 > timeout:
-                missing = [n for n, c in getattr(self, "_eval_clients", {"plant": self._episode}).items()
-                           if not c.server_is_ready()]
+                raise EvaluationError(f"only {len(ready)} of {want} evaluator(s) matching "
+                                      f"{self._p['evaluator_pattern']!r} found within {timeout:g} s: "
+                                      f"{', '.join(ready) or 'none'}")
+            if time.monotonic() - last_log > 5.0:
+                last_log = time.monotonic()
+                self.get_logger().info(f"found {len(ready)} of {want} evaluator(s) so far")
+            time.sleep(0.1)
+
+    def _wait_backend(self, timeout: float = 60.0) -> None:
+        if self._p["backend"] == "batch" and self._p["evaluator_pattern"]:
+            self._wait_evaluators()
+        t0 = time.monotonic()
+        named = self._eval_clients if self._p["backend"] == "batch" else \
+            {f"{ns}/{EPISODE_ACTION}": c for ns, c in self._episodes.items()}
+        while not all(c.server_is_ready() for c in named.values()):
+            if time.monotonic() - t0 > timeout:
+                missing = [n for n, c in named.items() if not c.server_is_ready()]
                 raise EvaluationError(f"back-end not available within {timeout:.0f} s: {', '.join(missing)}")
             time.sleep(0.05)
 
@@ -188,9 +270,12 @@ class OptimizerNode(SuspNode):
     def _evaluate_batch(self, X: np.ndarray) -> list[dict[str, Any]]:
         designs, lw = self._space.split_batch(X)
         n = designs.shape[0]
+        self._discover()
         live = [k for k in self._eval_clients if k not in self._dead] or list(self._eval_clients)
-        chunks = np.array_split(np.arange(n), min(len(live), n))
-        pending = {i: (live[i % len(live)], idx) for i, idx in enumerate(chunks) if len(idx)}
+        if self._p["evaluator_pattern"]:
+            live = [k for k in live if self._eval_clients[k].server_is_ready()] or live
+        chunks = _split(n, [self._speed.get(k, 0.0) for k in live])
+        pending = {i: (live[i], idx) for i, idx in enumerate(chunks) if len(idx)}
         out: list[dict[str, Any] | None] = [None] * n
         timeout = float(self._p["eval_timeout"])
         for _attempt in range(len(self._eval_clients) + 1):
@@ -210,8 +295,12 @@ class OptimizerNode(SuspNode):
                     continue
                 for j, r in zip(idx, res):
                     out[j] = r
+                if self._took.get(name):
+                    v = len(idx) / max(self._took[name], 1e-6)
+                    self._speed[name] = v if name not in self._speed else 0.5 * (self._speed[name] + v)
             if not failed:
                 return out  # type: ignore[return-value]
+            self._discover()  # with evaluator_pattern, one that joined meanwhile can take over
             live = [k for k in self._eval_clients if k not in self._dead and self._eval_clients[k].server_is_ready()]
             if not live:
                 raise EvaluationError("no evaluator node answers (all timed out or died)")
@@ -236,6 +325,7 @@ class OptimizerNode(SuspNode):
 
     def _send(self, name: str, designs: np.ndarray, lw: np.ndarray | None) -> Any:
         self._batch_id += 1
+        self._sent_at[name] = time.monotonic()
         g = EvaluateDesigns.Goal(mode=self._p["mode"], batch_id=self._batch_id)
         g.designs = [DesignMsg(**{k: float(v) for k, v in zip(DESIGN_NAMES, d)}) for d in designs]
         if lw is not None:
@@ -253,14 +343,17 @@ class OptimizerNode(SuspNode):
         if not goal_fut.done() or not goal_fut.result().accepted:
             return None
         rfut = goal_fut.result().get_result_async()
+        sent = self._sent_at.get(name, t0)
+        self._took.pop(name, None)
+        rfut.add_done_callback(lambda _f, n=name, t=sent: self._took.__setitem__(n, time.monotonic() - t))
         if not self._wait_alive(name, rfut, max(0.1, timeout - (time.monotonic() - t0))):
             return None
         msgs = rfut.result().result.results
         return [result_from_msg(m) for m in msgs]
 
     # ------------------------------------------------------------ graph
-    def _set(self, node: str, values: dict[str, Any]) -> None:
-        client = self._param_clients[node]
+    def _set(self, ns: str, node: str, values: dict[str, Any]) -> None:
+        client = self._param_clients[(ns, node)]
         if not client.services_are_ready():
             if not client.wait_for_services(timeout_sec=float(self._p["eval_timeout"])):
                 raise EvaluationError(f"parameter services of node {node!r} are not available")
@@ -279,36 +372,88 @@ class OptimizerNode(SuspNode):
     def _hold_best(self, best_x: np.ndarray) -> None:
         """Leave the graph holding the best design (and LQR weights) found, not the last candidate."""
         X = np.asarray(best_x, dtype=float)[None, :]
-        designs, lw = self._space.split_batch(X)
-        self._set("plant", {**{f"design.{n}": float(v) for n, v in zip(DESIGN_NAMES, designs[0])},
-                            "mode": self._p["mode"]})
-        if self._space.with_lqr:
-            from ..core.lqr import WEIGHT_GROUPS
-            self._set("controller", {f"lqr.log_weight.{g}": float(lw[0][idx[0]]) for g, idx in WEIGHT_GROUPS.items()})
-        self.get_logger().info("the graph now holds the best design (plant design.*" +
+        for ns in self._graphs:
+            self._set_candidate(ns, X, 0)
+        self.get_logger().info(f"the graph{'s' if len(self._graphs) > 1 else ''} now hold"
+                               f"{'' if len(self._graphs) > 1 else 's'} the best design (plant design.*" +
                                (", controller lqr.log_weight.*)" if self._space.with_lqr else ")"))
 
-    def _evaluate_graph(self, X: np.ndarray) -> list[dict[str, Any]]:
-        designs, lw = self._space.split_batch(X)
-        out = []
-        timeout = float(self._p["eval_timeout"])
-        for i in range(designs.shape[0]):
-            dv = {f"design.{n}": float(v) for n, v in zip(DESIGN_NAMES, designs[i])}
-            self._set("plant", {**dv, "mode": self._p["mode"]})  # the plant owns the design
-            if self._space.with_lqr:  # the controller owns its weights
-                from ..core.lqr import WEIGHT_GROUPS
-                self._set("controller", {f"lqr.log_weight.{g}": float(lw[i][idx[0]])
+    def _set_candidate(self, ns: str, X: np.ndarray, i: int) -> None:
+        """Give candidate ``X[i]`` to the graph in namespace ``ns``: design and mode to the plant (their owner),
+        LQR weights to the controller (theirs)."""
+        designs, lw = self._space.split_batch(X[i:i + 1])
+        self._set(ns, "plant", {**{f"design.{n}": float(v) for n, v in zip(DESIGN_NAMES, designs[0])},
+                                "mode": self._p["mode"]})
+        if self._space.with_lqr:
+            from ..core.lqr import WEIGHT_GROUPS
+            self._set(ns, "controller", {f"lqr.log_weight.{g}": float(lw[0][idx[0]])
                                          for g, idx in WEIGHT_GROUPS.items()})
-            self._episode_id += 1
-            gf = self._episode.send_goal_async(RunEpisode.Goal(episode_id=self._episode_id,
-                                                               duration=float(self._p["episode_duration"])))
-            if not _wait(gf, timeout) or not gf.result().accepted:
-                raise EvaluationError("the plant did not accept the episode goal")
-            rf = gf.result().get_result_async()
-            if not _wait(rf, timeout):
-                raise EvaluationError(f"episode {self._episode_id} did not finish within {timeout} s")
-            out.append(result_from_msg(rf.result().result.result))
-        return out
+
+    def _episode_on(self, ns: str, X: np.ndarray, i: int, episode_id: int) -> dict[str, Any]:
+        timeout = float(self._p["eval_timeout"])
+        self._set_candidate(ns, X, i)
+        gf = self._episodes[ns].send_goal_async(RunEpisode.Goal(episode_id=episode_id,
+                                                                duration=float(self._p["episode_duration"])))
+        if not _wait(gf, timeout) or not gf.result().accepted:
+            raise EvaluationError(f"the plant of graph {ns or '/'} did not accept the episode goal")
+        rf = gf.result().get_result_async()
+        if not _wait(rf, timeout):
+            raise EvaluationError(f"episode {episode_id} on graph {ns or '/'} did not finish within {timeout} s")
+        return result_from_msg(rf.result().result.result)
+
+    def _evaluate_graph(self, X: np.ndarray) -> list[dict[str, Any]]:
+        """One episode per candidate, spread over the graphs (each takes the next candidate when free)."""
+        import queue
+
+        n = X.shape[0]
+        first = self._episode_id + 1
+        self._episode_id += n  # candidate i has episode id first + i whichever graph runs it
+        todo: queue.SimpleQueue[int] = queue.SimpleQueue()
+        for i in range(n):
+            todo.put(i)
+        out: list[dict[str, Any] | None] = [None] * n
+        errors: list[BaseException] = []
+
+        def work(ns: str) -> None:
+            while not errors:
+                try:
+                    i = todo.get_nowait()
+                except queue.Empty:
+                    return
+                try:
+                    out[i] = self._episode_on(ns, X, i, first + i)
+                except BaseException as exc:  # noqa: BLE001 - re-raised in the optimiser's thread
+                    errors.append(exc)
+                    return
+
+        graphs = self._graphs[:max(1, n)]
+        if len(graphs) == 1:
+            work(graphs[0])
+        else:
+            threads = [threading.Thread(target=work, args=(ns,), name=f"graph{ns}", daemon=True) for ns in graphs]
+            for t in threads:
+                t.start()
+            for t in threads:
+                t.join()
+        if errors:
+            raise errors[0]
+        return out  # type: ignore[return-value]
+
+
+def _split(n: int, speeds: list[float]) -> list[np.ndarray]:
+    """Split indices 0..n-1 into contiguous chunks in proportion to ``speeds`` (largest remainder).
+
+    An evaluator not measured yet (speed 0) counts as the mean of the measured ones (1 if none is).
+    """
+    known = [v for v in speeds if v > 0]
+    w = np.array([v if v > 0 else (float(np.mean(known)) if known else 1.0) for v in speeds], dtype=float)
+    if n == 0 or not len(w):
+        return []
+    share = n * w / w.sum()
+    counts = np.floor(share).astype(int)
+    for k in np.argsort(-(share - counts), kind="stable")[: n - counts.sum()]:
+        counts[k] += 1
+    return np.split(np.arange(n), np.cumsum(counts)[:-1])
 
 
 def _jsonable(o: Any) -> Any:
@@ -330,7 +475,8 @@ def _spin_until_done(node: OptimizerNode) -> int:
                          timeout=2.0)
             ex.spin_once(timeout_sec=0.2)
             break
-    return node.exit_code
+    # stopped by SIGINT / SIGTERM before the end: a requested shutdown, exit 0 (resume continues it)
+    return 0 if node.interrupted or not (node.done.is_set() or rclpy.ok()) else node.exit_code
 
 
 def main(args: list[str] | None = None) -> int:

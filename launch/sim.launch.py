@@ -6,7 +6,9 @@ Arguments: ``design`` (stem of config/design_<name>.yaml, default
 paper_ga_passive; the file also sets the plant's mode), ``record``
 (true: also start the MCAP recorder), ``bag_dir`` (recorder output), ``law`` (the
 controller's law: lqr, skyhook, groundhook, hybrid, semi_skyhook; its parameters are
-``<law>.<name>`` parameters of the controller, docs/core.md).
+``<law>.<name>`` parameters of the controller, docs/core.md), ``namespace``
+(e.g. /g0: every node, topic, service and the action in that namespace, the graph's
+clock on <namespace>/clock, so that several graphs share one ROS domain).
 Then run an episode with the plant's action, e.g.
 ``ros2 action send_goal /run_episode susp_interfaces/action/RunEpisode "{episode_id: 1, duration: 10.0}" --feedback``.
 
@@ -37,9 +39,15 @@ def generate_launch_description():
     # ParameterFile); PathJoinSubstitution takes only str / Substitution items on Jazzy's launch 3.4
     params = [_config(f) for f in CONFIG_FILES] + [[_config(), "/design_", design, ".yaml"]]
     own = {"controller": [{"law": LaunchConfiguration("law")}]}
-    nodes = [Node(package="susp_ros", executable=n, name=n, parameters=params + own.get(n, []), output="screen")
-             for n in NODES]
-    recorder = Node(package="susp_ros", executable="recorder", name="recorder", output="screen",
+    ns = LaunchConfiguration("namespace")
+    # rclpy's time source subscribes to the absolute /clock: "clock" resolves in the node's namespace
+    clock = [("/clock", "clock")]
+    nodes = [Node(package="susp_ros", executable=n, name=n, namespace=ns, parameters=params + own.get(n, []),
+                  output="screen", remappings=clock) for n in NODES]
+    recorded = ("/clock", "/road_input", "/vehicle_state", "/actuator_command", "/iso_metrics/progress",
+                "/episode_result")
+    recorder = Node(package="susp_ros", executable="recorder", name="recorder", namespace=ns, output="screen",
+                    remappings=[(t, t[1:]) for t in recorded],
                     parameters=[{"use_sim_time": True, "output_dir": LaunchConfiguration("bag_dir")}],
                     condition=IfCondition(LaunchConfiguration("record")))
     return LaunchDescription([
@@ -50,6 +58,7 @@ def generate_launch_description():
         DeclareLaunchArgument("law", default_value="lqr", description="controller law: lqr, skyhook, groundhook, "
                                                                       "hybrid, semi_skyhook"),
         DeclareLaunchArgument("bag_dir", default_value="bags", description="recorder output directory"),
+        DeclareLaunchArgument("namespace", default_value="", description="ROS namespace of the graph, e.g. /g0"),
         *nodes,
         recorder,
     ])

@@ -27,7 +27,17 @@ def register(sub: Any) -> None:
                         "e.g. kf=80000:95000 (may repeat; default: the paper's Table 2)")
     p.add_argument("--pop-size", type=int, default=0, help="population or SA chains (0 = method default)")
     p.add_argument("--backend", choices=("batch", "graph"), default="batch")
-    p.add_argument("--evaluators", type=int, default=2, help="evaluator processes for the batch back-end")
+    p.add_argument("--evaluators", type=int, default=2,
+                   help="evaluator processes to start for the batch back-end; 0 = start none and use the "
+                        "evaluator nodes running on the network (--min-evaluators, --evaluator-pattern)")
+    p.add_argument("--min-evaluators", type=int, default=1,
+                   help="with --evaluators 0: wait for this many evaluator nodes before starting")
+    p.add_argument("--evaluator-pattern", default="*evaluator*",
+                   help="with --evaluators 0: fnmatch pattern on the evaluators' fully qualified node names")
+    p.add_argument("--discovery-timeout", type=float, default=60.0,
+                   help="with --evaluators 0: max wait for --min-evaluators (s)")
+    p.add_argument("--graphs", type=int, default=1,
+                   help="graph back-end: node graphs to start (namespaces /g0, /g1, ...; 1 = one graph in /)")
     p.add_argument("--with-lqr", action="store_true", help="also optimise the LQR weights (active)")
     p.add_argument("--controller", default=None, metavar="NAME",
                    help="control law (lqr, skyhook, groundhook, hybrid, semi_skyhook; implies --mode active); "
@@ -65,7 +75,9 @@ def parse_bounds(items: list[str]) -> dict[str, tuple[float, float]]:
 
 
 def optimize(method: str, mode: str, seed: int, budget: int | None = None, *, backend: str = "batch",
-             evaluators: int = 2, pop_size: int = 0, with_lqr: bool = False, controller: str = "lqr",
+             evaluators: int = 2, min_evaluators: int = 1, evaluator_pattern: str = "*evaluator*",
+             discovery_timeout: float = 60.0, graphs: int = 1, pop_size: int = 0, with_lqr: bool = False,
+             controller: str = "lqr",
              duration: float = 10.0,
              log: str | None = None, resume: str | None = None, log_dir: str | Path | None = None,
              progress: Any = None, timeout: float = 3600.0,
@@ -74,6 +86,10 @@ def optimize(method: str, mode: str, seed: int, budget: int | None = None, *, ba
 
     ``budget`` None is the paper's (:data:`~susp_ros.optim.runner.DEFAULT_BUDGET`, 2000);
     ``bounds`` overrides the Table 2 bounds of some design variables.
+    ``evaluators=0`` (batch back-end) starts no evaluator: the optimizer discovers the evaluator nodes
+    of this process's ROS domain whose fully qualified name matches ``evaluator_pattern`` and waits for
+    ``min_evaluators`` of them.  ``graphs=N`` (graph back-end) starts N graphs in namespaces /g0 ... and
+    spreads each generation over them.
 
     Raises
     ------
@@ -93,7 +109,8 @@ def optimize(method: str, mode: str, seed: int, budget: int | None = None, *, ba
 
     # everything that can be checked here is checked before any process starts
     require("duration", duration)
-    for name, value, least in (("seed", seed, 0), ("pop_size", pop_size, 0), ("evaluators", evaluators, 1)):
+    for name, value, least in (("seed", seed, 0), ("pop_size", pop_size, 0), ("evaluators", evaluators, 0),
+                               ("min_evaluators", min_evaluators, 1), ("graphs", graphs, 1)):
         if isinstance(value, bool) or not isinstance(value, int) or value < least:
             raise ParameterError(f"{name} = {value!r} must be an integer >= {least}")
     if budget is not None and (isinstance(budget, bool) or not isinstance(budget, int)):
@@ -120,14 +137,26 @@ def optimize(method: str, mode: str, seed: int, budget: int | None = None, *, ba
     logs.mkdir(parents=True, exist_ok=True)
     result_file = logs / f"optimizer_{method}_{mode}_{seed}.json"
     result_file.unlink(missing_ok=True)
-    names = [f"evaluator_{i}" for i in range(max(1, evaluators))]
+    if graphs < 1 or evaluators < 0:
+        raise ParameterError(f"--graphs must be >= 1 and --evaluators >= 0, got {graphs} and {evaluators}")
+    discover = backend == "batch" and evaluators == 0
+    names = [f"evaluator_{i}" for i in range(evaluators)]
     nodes = () if backend == "batch" else ("road_profile", "plant", "controller", "iso_metrics")
-    # a fresh domain per run (unless this process already has a ROS context): processes of an
-    # earlier run whose DDS participants have not timed out yet can never answer this one
+    # a fresh domain per run (unless this process already has a ROS context, or the evaluators are
+    # discovered in the user's domain): processes of an earlier run whose DDS participants have not
+    # timed out yet can never answer this one
     from ..rosenv import pick_domain_id
-    g = Graph(log_dir=logs, nodes=nodes, domain_id=None if rclpy.ok() else pick_domain_id())
+    domain = None if (rclpy.ok() or discover) else pick_domain_id()
+    namespaces = [f"/g{i}" for i in range(graphs)] if backend == "graph" and graphs > 1 else [""]
+    g = Graph(log_dir=logs / namespaces[0].strip("/") if namespaces[0] else logs, nodes=nodes, domain_id=domain,
+              namespace=namespaces[0])
+    more = [Graph(log_dir=logs / ns.strip("/"), nodes=nodes, domain_id=int(g.env["ROS_DOMAIN_ID"]), namespace=ns)
+            for ns in namespaces[1:]]
+    opt = None
     try:
         g.start() if nodes else _start_client(g)
+        for h in more:
+            h.start()
         extra = []
         if backend == "batch":
             for n in names:
@@ -144,7 +173,13 @@ def optimize(method: str, mode: str, seed: int, budget: int | None = None, *, ba
                   "result_file": str(result_file), "episode_duration": duration, "progress_subscribers": 1}
         for k, v in params.items():
             extra += ["-p", f"{k}:={json.dumps(v) if isinstance(v, bool) else v}"]
-        extra += ["-p", "evaluators:=[" + ",".join(names) + "]"]
+        if discover:
+            extra += ["-p", f"evaluator_pattern:={json.dumps(evaluator_pattern)}", "-p",
+                      f"min_evaluators:={min_evaluators}", "-p", f"discovery_timeout:={discovery_timeout}"]
+        elif backend == "batch":
+            extra += ["-p", "evaluators:=[" + ",".join(names) + "]"]
+        if backend == "graph":
+            extra += ["-p", "graphs:=[" + ",".join(ns or "/" for ns in namespaces) + "]"]
         for j, n in enumerate(space.names[:6]):
             extra += ["-p", f"bounds.{n}.lower:={float(space.lower[j])!r}", "-p",
                       f"bounds.{n}.upper:={float(space.upper[j])!r}"]
@@ -170,6 +205,10 @@ def optimize(method: str, mode: str, seed: int, budget: int | None = None, *, ba
         summary["trial_log"] = tl
         return summary
     finally:
+        if opt is not None:
+            opt.stop()  # Ctrl-C in the middle: the optimizer goes first (its own session gets no SIGINT)
+        for h in more:
+            h.stop()
         g.stop()
         tmp.cleanup()
 
@@ -191,6 +230,8 @@ def run(args: argparse.Namespace) -> int:
     bar = _Bar(quiet=args.json)
     mode = "active" if args.controller else args.mode
     s = optimize(args.method, mode, args.seed, args.budget, backend=args.backend, evaluators=args.evaluators,
+                 min_evaluators=args.min_evaluators, evaluator_pattern=args.evaluator_pattern,
+                 discovery_timeout=args.discovery_timeout, graphs=args.graphs,
                  pop_size=args.pop_size, with_lqr=args.with_lqr, controller=args.controller or "lqr",
                  duration=args.duration, log=args.log, resume=args.resume, progress=bar,
                  bounds=parse_bounds(args.bounds))

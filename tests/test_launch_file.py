@@ -188,7 +188,7 @@ def test_stand_in_rejects_a_nested_list_as_launch_3_4_does():
 
 def test_declared_arguments(description):
     args = _args(description)
-    assert set(args) == {"design", "record", "bag_dir", "law"}
+    assert set(args) == {"design", "record", "bag_dir", "law", "namespace"}
     assert args["record"].default_value == "false"
     from susp_ros.core.control import LAWS
     from susp_ros.nodes.controller import SPECS

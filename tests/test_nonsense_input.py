@@ -184,7 +184,7 @@ OPT_REFUSED = [
     ("budget float", ["--budget", "2.5"], ("--budget", "invalid int value: '2.5'")),
     ("pop size negative", ["--pop-size", "-1"], ("pop_size = -1", "must be an integer >= 0")),
     ("seed negative", ["--seed", "-1"], ("seed = -1", ">= 0")),
-    ("evaluators zero", ["--evaluators", "0"], ("evaluators = 0", ">= 1")),
+    ("evaluators negative", ["--evaluators", "-1"], ("evaluators = -1", ">= 0")),  # 0: discover them
     ("duration zero", ["--duration", "0"], ("duration = 0.0", "[1, 3600] s")),
     ("duration nan", ["--duration", "nan"], ("duration = nan", "finite")),
     ("bounds inverted", ["--bounds", "kp=120000:90000"], ("kp", "inverted")),

@@ -44,6 +44,8 @@ __all__ = ["PlayerNode", "main", "run_player", "SPECS"]
 
 NODE_NAME = "player"
 
+#: the ``topics`` parameter as the start-up check sees it (declared in PlayerNode: no default value)
+TOPICS_SPEC = ParamSpec("topics", [""], "only these topics (default: every topic of the bag) [-]", read_only=True)
 SPECS: list[ParamSpec] = [
     ParamSpec("bag", "", "bag file (.mcap) or rosbag2 bag directory to play [path]", read_only=True),
     ParamSpec("rate", 1.0, "playback speed factor [-]", 1e-3, 1e3, positive=True, read_only=True),
@@ -150,7 +152,8 @@ def run_player(bag: str | None = None, options: PlayOptions | None = None,
 
     argv = list(sys.argv if args is None else args)
     try:
-        check_params_files(argv, SPECS, NODE_NAME)
+        # ``topics`` is declared apart (a string array without a default); it may be overridden too
+        check_params_files(argv, [*SPECS, TOPICS_SPEC], NODE_NAME)
     except SuspError as exc:
         print(f"{prog}: error: {exc}", file=sys.stderr)
         return 2

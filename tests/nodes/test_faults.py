@@ -147,7 +147,7 @@ def test_non_finite_command_is_dropped_and_never_integrated(tmp_path):
 @pytest.mark.parametrize("content,expect", [
     (None, "cannot read"),
     ("plant: [unclosed\n", "not valid YAML"),
-    ("plant:\n  ros__parameters:\n    design:\n      kf: 1.0e9\n", "design.kf"),
+    ("plant:\n  ros__parameters:\n    design:\n      kf: 1.0e40\n", "design.kf"),  # past the hard limit
     ("plant:\n  ros__parameters:\n    no_such_key: 3\n", "no_such_key"),
 ])
 def test_bad_params_file_exits_naming_file_and_key(tmp_path, content, expect):

@@ -80,7 +80,11 @@ def test_external_subscriber_sees_every_state_in_order(graph):
     th.start()
     try:
         r = graph.run_episode(777, 10.0, feedback=join_late)
-        time.sleep(1.0)
+        # the samples are in the subscriber's DDS queue (the plant's flush waited for its
+        # acknowledgement); give this process's Python executor the time to take them all
+        t_end = time.monotonic() + 60.0
+        while time.monotonic() < t_end and not (seen and seen[-1][:2] == (777, 10000)):
+            time.sleep(0.05)
     finally:
         stop.set()
         th.join(10)

@@ -39,9 +39,10 @@ _NS = 1_000_000_000
 _SLICE = 0.05  # longest sleep between checks for a stop request (s)
 _PREFETCH = 20000  # messages read ahead of the playback position
 _END = object()
-#: the graph must show every subscriber matched for this long before playing (s): one participant
-#: announcement period of config/fastdds_discovery.xml, so that subscribers still being discovered count
-MATCH_SETTLE = 0.25
+#: the graph must show every subscriber matched for this long before playing (s): four participant
+#: announcement periods of config/fastdds_discovery.xml, so that subscribers still being discovered count
+#: (one period, 0.25 s, lost a running subscriber's first messages about once in two suite runs)
+MATCH_SETTLE = 1.0
 
 
 def _prefetched(source: Iterator[BagMessage], stop: Callable[[], bool]) -> Iterator[BagMessage]:

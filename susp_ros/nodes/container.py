@@ -18,17 +18,13 @@ container-wide renames are refused.
 """
 from __future__ import annotations
 
-import os
 import sys
 from collections.abc import Sequence
+from typing import Any
 
-import rclpy
-from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.executors import MultiThreadedExecutor
 
-from ..core.errors import SuspError
-from ..rosenv import discovery_defaults
-from .common import check_params_files
+from .common import run_node
 
 NODE = "graph_container"
 #: the composed nodes, in start order (the plant last, so its resets find the others' services)
@@ -44,42 +40,36 @@ def _classes() -> dict[str, tuple[type, list]]:
             "plant": (plant.PlantNode, plant.SPECS)}
 
 
+class _Composed:
+    """The composed nodes as one unit for :func:`~susp_ros.nodes.common.run_node`."""
+
+    def __init__(self) -> None:
+        self.nodes: list[Any] = []
+        for cls, _specs in (_classes()[n] for n in COMPOSED):
+            self.nodes.append(cls())
+
+    def destroy_node(self) -> None:
+        for node in reversed(self.nodes):
+            try:
+                node.destroy_node()
+            except Exception:  # noqa: BLE001 - already shutting down
+                pass
+
+
+def _spin(c: _Composed) -> int:
+    ex = MultiThreadedExecutor(num_threads=4)
+    for node in c.nodes:
+        ex.add_node(node)
+    ex.spin()
+    return 0
+
+
 def main(args: Sequence[str] | None = None) -> int:
     argv = list(sys.argv if args is None else args)
     if any(a.startswith("__node:=") or a.startswith("__name:=") for a in argv):
         print(f"{NODE}: error: a container-wide node rename would give its four nodes one name; "
               "use the separate executables to rename a node", file=sys.stderr)
         return 2
-    classes = _classes()
-    try:
-        for name in COMPOSED:
-            check_params_files(argv, list(classes[name][1]), name)
-    except SuspError as exc:
-        print(f"{NODE}: error: {exc}", file=sys.stderr)
-        return 2
-    discovery_defaults(os.environ)
-    rclpy.init(args=argv)
-    nodes = []
-    try:
-        ex = MultiThreadedExecutor(num_threads=4)
-        for name in COMPOSED:
-            node = classes[name][0]()
-            nodes.append(node)
-            ex.add_node(node)
-        ex.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except SuspError as exc:
-        print(f"{NODE}: error: {exc}", file=sys.stderr)
-        return 2
-    except ParameterException as exc:
-        print(f"{NODE}: error: bad parameter: {exc}", file=sys.stderr)
-        return 2
-    finally:
-        for node in reversed(nodes):
-            try:
-                node.destroy_node()
-            except Exception:  # noqa: BLE001 - already shutting down
-                pass
-        rclpy.try_shutdown()
-    return 0
+    # run_node's start-up, SIGINT and error handling; a shared section or -p value must suit one of them
+    specs = [s for _cls, node_specs in _classes().values() for s in node_specs]
+    return run_node(_Composed, specs, NODE, argv, spin=_spin)

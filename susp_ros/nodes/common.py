@@ -37,7 +37,9 @@ from __future__ import annotations
 
 import math
 import os
+import signal
 import sys
+import threading
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -586,7 +588,8 @@ def run_node(factory: Callable[[], Node], specs: Iterable[ParamSpec], node_name:
         print(f"{node_name}: error: {exc}", file=sys.stderr)
         return 2
     discovery_defaults(os.environ)
-    rclpy.init(args=argv)
+    stop = _StopSignals()
+    rclpy.init(args=argv)  # rclpy's handlers chain to the ones _StopSignals installed
     node = None
     code = 0
     try:
@@ -610,8 +613,10 @@ def run_node(factory: Callable[[], Node], specs: Iterable[ParamSpec], node_name:
     except Exception:
         # SIGINT shuts the context down from the signal handler; an executor that was between its
         # ok() check and building its wait set then fails with RCLError ("failed to initialize wait
-        # set: the given context is not valid"): that is the shutdown, not an error
-        if rclpy.ok():
+        # set: the given context is not valid"), and a KeyboardInterrupt raised inside a callback
+        # that rclpy's C++ calls (a /clock time-jump callback) comes out as pybind11's "Unable to
+        # convert call argument" error before the context is shut down: that is the shutdown too
+        if rclpy.ok() and not stop.received:
             raise
     finally:
         if node is not None:
@@ -620,5 +625,34 @@ def run_node(factory: Callable[[], Node], specs: Iterable[ParamSpec], node_name:
             except Exception:  # noqa: BLE001 - already shutting down
                 pass
         rclpy.try_shutdown()
+        stop.restore()
     return code
+
+
+class _StopSignals:
+    """Remember that SIGINT / SIGTERM arrived (then raise KeyboardInterrupt, as Python's default does).
+
+    rclpy's signal handler shuts the context down from a separate thread and then calls the handler
+    that was installed before ``rclpy.init``: this one, so the main thread knows a stop was asked for
+    even before the context is invalid.
+    """
+
+    def __init__(self) -> None:
+        self.received = False
+        self._old: dict[int, Any] = {}
+        if threading.current_thread() is not threading.main_thread():
+            return  # signal handlers can only be set in the main thread (in-process tests)
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            self._old[sig] = signal.signal(sig, self._handle)
+
+    def _handle(self, signum: int, frame: Any) -> None:
+        first = not self.received
+        self.received = True
+        if first:
+            raise KeyboardInterrupt
+
+    def restore(self) -> None:
+        for sig, old in self._old.items():
+            signal.signal(sig, old)
+        self._old.clear()
 

@@ -2,7 +2,7 @@
 
 Each module listed in :data:`SUBCOMMANDS` has ``register(subparsers)`` that
 adds its sub-commands; each sub-command sets ``func(args) -> int``.
-Errors of the project (:class:`~susp_ros.core.errors.SuspError`) are printed
+Errors of the project (:class:`~susp_ros.errors.SuspError`) are printed
 as one line, never as a traceback.
 """
 from __future__ import annotations
@@ -12,7 +12,7 @@ import importlib
 import sys
 from typing import NoReturn
 
-from .core.errors import SuspError
+from .errors import SuspError
 
 __all__ = ["main", "SUBCOMMANDS"]
 

@@ -5,7 +5,7 @@ import argparse
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from .core.errors import ConfigError
+from .errors import ConfigError
 from .core.lqr import WEIGHT_GROUPS, log_weights
 from .core.params import load_params_file, vehicle_from_mapping
 from .core.road import make_road

@@ -21,21 +21,17 @@ from pathlib import Path
 from typing import Any
 
 from .config import config_dir
-from .core.errors import SuspError
+from .errors import GraphError, SuspError
 from .core.params import Design
 from .rosenv import CLOCK_TOPIC, NodeProcess, discovery_defaults, namespace_args, normalize_namespace, ros_env
 
-__all__ = ["Graph", "GraphError", "GRAPH_NODES", "design_params_file", "run_episodes_parallel"]
+__all__ = ["Graph", "GRAPH_NODES", "design_params_file", "run_episodes_parallel"]
 
 GRAPH_NODES = ("road_profile", "plant", "controller", "iso_metrics")
 #: niceness of the nodes off the lockstep critical path (iso_metrics reads the state from a deep
 #: reader queue; road_profile publishes ahead of the clock), so that on few cores the plant and
 #: the controller get the CPU first when a message wakes them (bench/bench_graph.py)
 BACKGROUND_NICE: dict[str, int] = {"iso_metrics": 5, "road_profile": 5}
-
-
-class GraphError(SuspError, RuntimeError):
-    """The node graph could not be started or did not answer."""
 
 
 def design_params_file(design: Design, mode: str, path: Path, extra: Mapping[str, Mapping[str, Any]] | None = None) -> Path:

@@ -12,11 +12,9 @@ import os
 import subprocess
 from collections.abc import Iterator, Sequence
 
-__all__ = ["NetnsError", "two_hosts", "in_netns"]
+from .errors import NetnsError
 
-
-class NetnsError(RuntimeError):
-    """Network namespaces cannot be created here (not root, no ``ip netns``)."""
+__all__ = ["two_hosts", "in_netns"]
 
 
 def _ip(*args: str) -> None:

@@ -70,7 +70,7 @@ def normalize_namespace(ns: str | None) -> str:
     if not s:
         return ""
     if not all(re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", part) for part in s.split("/")):
-        from .core.errors import ConfigError
+        from .errors import ConfigError
         raise ConfigError(f"namespace {ns!r} is not a valid ROS namespace (letters, digits, _; no leading digit)")
     return "/" + s
 

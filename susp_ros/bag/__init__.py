@@ -24,7 +24,7 @@ Only the rclpy-free parts are imported here; import ``typesupport``,
 """
 from __future__ import annotations
 
-from ..core.errors import BagError
+from ..errors import BagError
 from .definitions import MessageDefinition, message_definition, type_hash
 from .reader import TRIAL_METADATA, BagMessage, BagReader, TopicInfo, read_trial
 from .recover import RecoveryReport, recover

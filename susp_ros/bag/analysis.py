@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from ..core.errors import BagError
+from ..errors import BagError
 from .reader import BagReader
 
 __all__ = ["STATE_TOPIC", "SCALAR_SIGNALS", "CORNER_SIGNALS", "EpisodeStates", "load_states", "bag_metrics",

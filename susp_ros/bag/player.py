@@ -28,7 +28,7 @@ from typing import Any
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from ..core.errors import BagError
+from ..errors import BagError
 from .reader import BagMessage, BagReader
 from .typesupport import import_message_type, playback_qos, qos_from_yaml
 

@@ -21,7 +21,7 @@ from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from ..core.errors import BagError
+from ..errors import BagError
 from ..rosenv import NodeProcess
 
 __all__ = ["recorder_args", "start_recorder", "wait_for_recorder", "wait_for_bag", "RECORDER_NODE"]

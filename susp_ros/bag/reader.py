@@ -1,7 +1,7 @@
 """Read MCAP bags (ours and rosbag2's): topics, counts, messages in time order, metadata.
 
 :class:`BagReader` wraps ``mcap.reader.SeekingReader`` and turns every
-low-level failure into one :class:`~susp_ros.core.errors.BagError` whose
+low-level failure into one :class:`~susp_ros.errors.BagError` whose
 message names the file: a missing file, a file that is not MCAP, a
 truncated file (no footer or summary: the recorder was killed; see
 :func:`susp_ros.bag.recover.recover`), or a corrupt chunk.
@@ -27,7 +27,7 @@ from mcap.reader import SeekingReader
 from mcap.records import Schema, Statistics
 from mcap.summary import Summary
 
-from ..core.errors import BagError
+from ..errors import BagError
 
 __all__ = [
     "BagReader",

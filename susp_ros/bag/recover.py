@@ -20,7 +20,7 @@ from typing import IO
 from mcap.records import Channel, Chunk, DataEnd, Footer, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader, breakup_chunk
 
-from ..core.errors import BagError
+from ..errors import BagError
 from .definitions import MessageDefinition
 from .reader import resolve_bag_path
 from .writer import DEFAULT_CHUNK_SIZE, BagWriter

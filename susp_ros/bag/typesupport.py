@@ -25,7 +25,7 @@ import yaml
 from rclpy.duration import Duration
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile, ReliabilityPolicy
 
-from ..core.errors import BagError
+from ..errors import BagError
 from .definitions import split_type_name
 
 __all__ = [

@@ -32,7 +32,7 @@ import yaml
 from mcap.writer import CompressionType, Writer
 
 from .. import __version__
-from ..core.errors import BagError
+from ..errors import BagError
 from .definitions import MessageDefinition, message_definition, normalize_type_name, type_hash
 
 __all__ = ["BagWriter", "DEFAULT_CHUNK_SIZE", "LIBRARY", "PROFILE", "COMPRESSIONS"]

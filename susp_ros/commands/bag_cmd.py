@@ -1,7 +1,7 @@
 """``susp bag``: record, inspect, replay, re-evaluate and repair MCAP bags of trials.
 
 Sub-commands: ``info``, ``play``, ``metrics``, ``plot``, ``recover``, ``record``.
-Every file problem is a :class:`~susp_ros.core.errors.BagError` naming the
+Every file problem is a :class:`~susp_ros.errors.BagError` naming the
 file, printed by the CLI as one line (exit code 2).
 """
 from __future__ import annotations
@@ -177,7 +177,7 @@ def run_play(args: argparse.Namespace) -> int:
 
     from ..bag.player import PlayOptions
     from ..bag.reader import BagReader
-    from ..core.errors import BagError
+    from ..errors import BagError
 
     opts = PlayOptions(rate=args.rate, loop=args.loop, start_offset=args.start_offset, clock_hz=args.clock or 0.0,
                        topics=tuple(args.topics), delay=args.delay, wait_for_subscribers=args.wait_for_subscribers,
@@ -220,7 +220,7 @@ def run_plot(args: argparse.Namespace) -> int:
     try:
         from ..plots import plot_time_histories
     except ImportError as exc:
-        from ..core.errors import BagError
+        from ..errors import BagError
         raise BagError(f"bag {path}: plotting is not available ({exc})") from None
     out = args.out or path.parent / f"{path.stem}_plots"
     label = f"{path.stem} (episode {st.episode_id})"

@@ -42,7 +42,8 @@ def run(args: argparse.Namespace) -> int:
 def run_demo(out: Path, *, seed: int = 1, scale: float = 1.0, record: bool = True) -> Path:
     from ..core.evaluate import EpisodeConfig, evaluate_one, time_histories
     from ..core.params import PAPER_DESIGNS
-    from ..graph import Graph, GraphError
+    from ..errors import GraphError
+    from ..graph import Graph
     from ..report import compare_controllers, studies, write_report
     from .optimize_cmd import optimize
 

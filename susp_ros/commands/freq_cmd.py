@@ -50,7 +50,7 @@ def _model_and_gain(args: argparse.Namespace) -> tuple[Any, Any, Any, str, Any]:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..core.errors import ParameterError
+    from ..errors import ParameterError
     from ..core.frequency import FRF_OUTPUTS, frequency_response, log_grid
 
     model, K, cfg, label, _ = _model_and_gain(args)
@@ -92,7 +92,7 @@ def spectral_road(args: argparse.Namespace, cfg: Any) -> Any:
     """The ISO 8608 road: the params file's (``road.type: iso8608``) with the flags applied, else C at 20 m/s."""
     from dataclasses import replace
 
-    from ..core.errors import ConfigError
+    from ..errors import ConfigError
     from ..core.road import ISO8608Road
 
     files = getattr(args, "params_file", None) or []

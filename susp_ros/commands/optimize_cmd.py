@@ -58,7 +58,7 @@ def register(sub: Any) -> None:
 
 def parse_bounds(items: list[str]) -> dict[str, tuple[float, float]]:
     """``["kf=80000:95000", ...]`` -> ``{"kf": (80000.0, 95000.0)}``; raises :class:`ParameterError` naming the item."""
-    from ..core.errors import ParameterError
+    from ..errors import ParameterError
     from ..core.params import DESIGN_NAMES
 
     out: dict[str, tuple[float, float]] = {}
@@ -99,9 +99,10 @@ def optimize(method: str, mode: str, seed: int, budget: int | None = None, *, ba
     import rclpy
     from susp_interfaces.msg import OptimizerProgress
 
-    from ..core.errors import ConfigError, ParameterError
+    from ..errors import ConfigError, ParameterError
     from ..core.rules import require
-    from ..graph import Graph, GraphError
+    from ..errors import GraphError
+    from ..graph import Graph
     from ..nodes.common import TOPIC_OPT_PROGRESS, progress_qos
     from ..optim import SearchSpace, read_trial_log
     from ..optim.runner import DEFAULT_BUDGET, DEFAULT_POP_SIZE, min_budget

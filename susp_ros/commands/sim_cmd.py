@@ -68,7 +68,7 @@ def run(args: argparse.Namespace) -> int:
         import shlex
         ctl_cmd = shlex.split(args.controller_node) if args.controller_node else None
         if ctl_cmd and law:
-            from ..core.errors import ConfigError
+            from ..errors import ConfigError
             raise ConfigError("--controller picks a law of the controller node; your --controller-node has its own")
         with Graph(params_files=[*args.params_file, dfile], log_dir=args.log_dir, record_dir=args.record,
                    controller_cmd=ctl_cmd, namespace=args.namespace) as g:

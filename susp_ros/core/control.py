@@ -54,7 +54,7 @@ from typing import Any
 
 import numpy as np
 
-from .errors import ParameterError
+from ..errors import ParameterError
 from .model import N_STATE, corner_positions
 from .params import DESIGN_BOUNDS, DESIGN_NAMES, Vehicle
 

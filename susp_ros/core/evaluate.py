@@ -18,7 +18,7 @@ import numpy as np
 from . import lqr as lqr_mod
 from .control import ControlLaw, law_params, make_law
 from .discretize import discretize_model
-from .errors import ParameterError, SuspError
+from ..errors import ParameterError, SuspError
 from .rules import LOG_WEIGHT_RULE, WK_RATE_OK_HZ, require
 from .metrics import (CORNER_KEYS, DIVERGED, FAILED_OBJECTIVE, METRIC_KEYS, NEEDED_OUTPUTS,
                       EpisodeAccumulator, Limits)

@@ -112,7 +112,7 @@ from typing import Any
 import numpy as np
 
 from . import iso2631
-from .errors import ParameterError
+from ..errors import ParameterError
 from .metrics import G_COUNT, Limits, body_mode_frequency, ride_frequencies, static_wheel_loads
 from .model import N_STATE, OUT, FullCarModel, output_matrices
 from .road import ISO8608Road

@@ -74,7 +74,7 @@ from typing import Any, Final, NamedTuple, Union
 import numpy as np
 import numpy.typing as npt
 
-from susp_ros.core.errors import ParameterError
+from susp_ros.errors import ParameterError
 
 __all__ = [
     "WEIGHTINGS",

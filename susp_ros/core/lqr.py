@@ -11,7 +11,7 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
-from .errors import LQRDesignError, ParameterError
+from ..errors import LQRDesignError, ParameterError
 from .model import N_STATE, STATE_NAMES
 
 __all__ = ["DEFAULT_LOG_WEIGHTS", "log_weights", "lqr_gain", "lqr_gains", "WEIGHT_GROUPS"]

@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from .errors import ConfigError, DesignError, ParameterError
+from ..errors import ConfigError, DesignError, ParameterError
 from .rules import require
 
 __all__ = [

@@ -50,7 +50,7 @@ from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 
-from susp_ros.core.errors import ConfigError, RoadFileError
+from susp_ros.errors import ConfigError, RoadFileError
 
 if TYPE_CHECKING:
     from scipy.interpolate import PPoly

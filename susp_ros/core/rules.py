@@ -26,7 +26,7 @@ import numbers
 from dataclasses import dataclass
 from typing import Any
 
-from .errors import ParameterError
+from ..errors import ParameterError
 
 __all__ = ["Rule", "RULES", "LOG_WEIGHT_RULE", "reason", "require", "MIN_EPISODE_S", "MAX_EPISODE_S", "WK_RATE_OK_HZ"]
 

@@ -52,7 +52,7 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from ..core.errors import ConfigError, SuspError
+from ..errors import ConfigError, SuspError
 from ..core.lqr import DEFAULT_LOG_WEIGHTS, WEIGHT_GROUPS
 from ..core.params import DESIGN_BOUNDS, DESIGN_NAMES, Design, Vehicle, load_params_file
 from ..core.params import yaml_loader

@@ -34,7 +34,7 @@ from susp_interfaces.srv import ResetEpisode
 
 from ..core import lqr as lqr_mod
 from ..core.control import LAW_PARAMS, LAWS, make_law
-from ..core.errors import SuspError
+from ..errors import SuspError
 from ..core.model import build_model
 from .common import (
     FLUSH_SPEC,

@@ -16,7 +16,7 @@ from rclpy.action import ActionServer
 from susp_interfaces.action import EvaluateDesigns
 
 from ..config import road_from_flat
-from ..core.errors import SuspError
+from ..errors import SuspError
 from ..core.evaluate import EpisodeConfig, evaluate
 from ..core.params import DESIGN_NAMES
 from .common import LQR_SPECS, VEHICLE_SPECS, ParamSpec, SuspNode, core_spec, run_node

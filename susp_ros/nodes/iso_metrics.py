@@ -17,7 +17,7 @@ import scipy.signal  # noqa: F401 - every episode filters (ISO 2631 sosfilt): lo
 from susp_interfaces.msg import EpisodeProgress, EpisodeResult, VehicleState
 from susp_interfaces.srv import ResetEpisode
 
-from ..core.errors import SuspError
+from ..errors import SuspError
 from ..core.evaluate import BatchResult
 from ..core.iso2631 import comfort_label
 from ..core.metrics import NEEDED_OUTPUTS, EpisodeAccumulator, Limits

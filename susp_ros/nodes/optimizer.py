@@ -55,7 +55,7 @@ from susp_interfaces.msg import Design as DesignMsg
 from susp_interfaces.msg import EpisodeResult, OptimizerProgress
 
 from ..core.control import LAWS, plant_designs
-from ..core.errors import ConfigError, SuspError
+from ..errors import ConfigError, SuspError
 from ..core.params import DESIGN_BOUNDS, DESIGN_NAMES
 from ..optim import EvaluationError, ProgressInfo, SearchSpace, TrialLog, run
 from ..optim.runner import METHODS

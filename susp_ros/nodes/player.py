@@ -36,7 +36,7 @@ from rclpy.parameter import Parameter
 from rclpy.utilities import remove_ros_args
 
 from ..bag.player import Player, PlayOptions, PlayReport
-from ..core.errors import ConfigError, SuspError
+from ..errors import ConfigError, SuspError
 from ..rosenv import discovery_defaults
 from .common import ParamSpec, SuspNode, check_params_files
 

@@ -59,7 +59,7 @@ from ..bag.episodes import ChannelSpec, EpisodeBags, SingleBag
 from ..bag.trial import trial_from_result
 from ..bag.typesupport import StampReader, StepReader, import_message_type, qos_to_yaml, stamp_reader, step_reader
 from ..bag.writer import COMPRESSIONS, DEFAULT_CHUNK_SIZE
-from ..core.errors import BagError, ConfigError
+from ..errors import BagError, ConfigError
 from .common import ParamSpec, SuspNode, run_node
 
 __all__ = ["RecorderNode", "main", "DEFAULT_TOPICS", "KNOWN_TYPES", "SPECS", "subscription_qos"]

@@ -19,7 +19,7 @@ from susp_interfaces.srv import ResetEpisode
 
 from ..config import road_from_flat
 from ..core import road as road_mod
-from ..core.errors import SuspError
+from ..errors import SuspError
 from .common import (
     FLUSH_SPEC,
     TOPIC_CLOCK,

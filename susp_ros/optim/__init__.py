@@ -11,7 +11,7 @@ Modules: :mod:`.problem` (search space, evaluation interface),
 """
 from __future__ import annotations
 
-from .errors import EvaluationError, TrialLogError
+from ..errors import EvaluationError, TrialLogError
 from .nsga2 import OBJECTIVE_NAMES, ParetoSet, non_dominated
 from .problem import (LQR_BOUNDS, LQR_GROUPS, BatchEvaluator, EvaluateFn, SearchSpace, batch_evaluate_fn)
 from .runner import (DEFAULT_BUDGET, DEFAULT_POP_SIZE, METHODS, QUICK_BUDGET, OptResult, default_options,

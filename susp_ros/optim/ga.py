@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from ..core.errors import ParameterError
+from ..errors import ParameterError
 from .session import Session, objective_of
 
 __all__ = ["GA_DEFAULTS", "minimize_ga", "check_options"]

@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 
 from ..core.metrics import FAILED_OBJECTIVE, G_COUNT
-from .errors import EvaluationError
+from ..errors import EvaluationError
 from .ga import _quiet_pymoo, check_options, pymoo_loop
 from .session import Session
 

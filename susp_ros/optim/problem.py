@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 
 from ..core.control import LAW_PARAMS, OPT_BOUNDS
-from ..core.errors import DesignError, ParameterError
+from ..errors import DesignError, ParameterError
 from ..core.lqr import WEIGHT_GROUPS, log_weights
 from ..core.params import DESIGN_BOUNDS, DESIGN_NAMES
 

@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from ..core.errors import ParameterError
+from ..errors import ParameterError
 from .ga import GA_DEFAULTS, check_options, minimize_ga
 from .nsga2 import NSGA2_DEFAULTS, ParetoSet, minimize_nsga2, pareto_set
 from .problem import EvaluateFn, SearchSpace

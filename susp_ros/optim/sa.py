@@ -95,7 +95,7 @@ def reflect(u: np.ndarray) -> np.ndarray:
 
 
 def _check_sa(options: Mapping[str, Any] | None) -> dict[str, float]:
-    from ..core.errors import ParameterError
+    from ..errors import ParameterError
 
     o = check_options(options, SA_DEFAULTS, "sa")
     if not 0.0 < o["t_ratio"] <= 1.0:
@@ -171,7 +171,7 @@ class _Stop(Exception):
 
 
 def _check_sa_scipy(options: Mapping[str, Any] | None) -> dict[str, float]:
-    from ..core.errors import ParameterError
+    from ..errors import ParameterError
 
     o = check_options(options, SA_SCIPY_DEFAULTS, "sa-scipy")
     # scipy's documented ranges, checked here so that a bad value fails before the run starts

@@ -10,7 +10,7 @@ temperature step (:meth:`Session.end_iteration`).  The session
 * answers candidates from a resumed trial log while the logged ``x`` equals
   the requested one, and evaluates only the rest;
 * calls the :data:`~susp_ros.optim.problem.EvaluateFn` once per batch, retrying a
-  batch that raised :class:`~susp_ros.optim.errors.EvaluationError`;
+  batch that raised :class:`~susp_ros.errors.EvaluationError`;
 * appends every new trial to the log as its batch completes;
 * keeps the best candidate, the convergence history and reports
   :class:`ProgressInfo` per iteration.
@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 
 from ..core.metrics import FAILED_OBJECTIVE
-from .errors import EvaluationError, TrialLogError
+from ..errors import EvaluationError, TrialLogError
 from .problem import REQUIRED_RESULT_KEYS, EvaluateFn, SearchSpace
 from .trial_log import Trial, TrialLog
 

@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from ..core import lqr as lqr_mod
-from ..core.errors import ParameterError
+from ..errors import ParameterError
 from ..core.frequency import Quadrature, spectral_metrics
 from ..core.metrics import FAILED_OBJECTIVE, Limits
 from ..core.model import build_model

@@ -44,7 +44,7 @@ from typing import IO, Any
 
 import numpy as np
 
-from .errors import TrialLogError
+from ..errors import TrialLogError
 
 __all__ = ["TRIAL_LOG_FORMAT", "TRIAL_LOG_VERSION", "Trial", "TrialLog", "read_trial_log", "HEADER_KEYS"]
 

@@ -17,7 +17,7 @@ import pytest
 
 from susp_ros.core import evaluate as ev
 from susp_ros.core.control import LAWS, law_params, make_law, plant_designs
-from susp_ros.core.errors import ParameterError
+from susp_ros.errors import ParameterError
 from susp_ros.core.evaluate import EpisodeConfig, evaluate, time_histories
 from susp_ros.core.model import build_model
 from susp_ros.core.params import PAPER_DESIGNS, Design, Vehicle

@@ -11,7 +11,7 @@ import scipy.linalg
 from scipy.integrate import solve_ivp
 
 from susp_ros.core.discretize import discretize
-from susp_ros.core.errors import ParameterError
+from susp_ros.errors import ParameterError
 from susp_ros.core.lqr import log_weights, lqr_gain
 from susp_ros.core.model import build_model
 from susp_ros.core.params import PAPER_DESIGNS, Vehicle

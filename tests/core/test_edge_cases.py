@@ -15,7 +15,7 @@ from scipy.signal import sosfreqz
 
 from susp_ros.config import road_from_flat
 from susp_ros.core.discretize import discretize, discretize_model
-from susp_ros.core.errors import ConfigError, DesignError, ParameterError
+from susp_ros.errors import ConfigError, DesignError, ParameterError
 from susp_ros.core.evaluate import EpisodeConfig, evaluate, evaluate_one
 from susp_ros.core.iso2631 import analog_response, weighting_sos
 from susp_ros.core.metrics import FAILED_OBJECTIVE, static_wheel_loads

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from susp_ros.core import lqr as lqr_mod
-from susp_ros.core.errors import ConfigError, DesignError, LQRDesignError, ParameterError
+from susp_ros.errors import ConfigError, DesignError, LQRDesignError, ParameterError
 from susp_ros.core.evaluate import (RESULT_KEYS, EpisodeConfig, evaluate, evaluate_one, metrics_from_states,
                                     time_histories)
 from susp_ros.core.metrics import FAILED_OBJECTIVE, G_COUNT, Limits, constraints, objective

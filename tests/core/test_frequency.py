@@ -20,7 +20,7 @@ from scipy import signal, stats
 from susp_ros.core import frequency as fq
 from susp_ros.core import lqr
 from susp_ros.core.discretize import discretize
-from susp_ros.core.errors import ParameterError
+from susp_ros.errors import ParameterError
 from susp_ros.core.evaluate import EpisodeConfig, evaluate, time_histories
 from susp_ros.core.metrics import FAILED_OBJECTIVE, Limits
 from susp_ros.core.model import OUT, build_model, output_matrices

@@ -29,7 +29,7 @@ import numpy as np
 import pytest
 
 from susp_ros.core import iso2631 as iso
-from susp_ros.core.errors import ParameterError
+from susp_ros.errors import ParameterError
 
 # ---------------------------------------------------------------------------
 # tabulated weighting factors (x 1000), ISO 2631-1:1997 Tables 3 and 4

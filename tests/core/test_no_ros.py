@@ -10,19 +10,27 @@ ROOT = Path(__file__).resolve().parents[2]
 CORE = ROOT / "susp_ros" / "core"
 ROS_PREFIXES = ("rclpy", "rosidl", "rcl", "susp_interfaces", "std_msgs", "builtin_interfaces", "rosgraph",
                 "rosbag2", "ament_index_python", "launch", "geometry_msgs", "sensor_msgs")
-EXPECTED = {"discretize", "errors", "evaluate", "iso2631", "lqr", "metrics", "model", "params", "road", "simulate"}
+EXPECTED = {"discretize", "evaluate", "iso2631", "lqr", "metrics", "model", "params", "road", "simulate"}
 
 
 def core_modules() -> list[str]:
-    return sorted(p.stem for p in CORE.glob("*.py") if p.stem != "__init__")
+    """Every module below susp_ros/core (sub-packages too), dotted relative to it: ``road.iso8608``."""
+    out = []
+    for p in CORE.rglob("*.py"):
+        parts = p.relative_to(CORE).with_suffix("").parts
+        if parts[-1] == "__init__":
+            parts = parts[:-1]
+        if parts:
+            out.append(".".join(parts))
+    return sorted(out)
 
 
 def test_core_module_list_is_complete():
-    assert EXPECTED <= set(core_modules())
+    assert EXPECTED <= {m.split(".")[0] for m in core_modules()}
 
 
 def test_core_imports_no_ros():
-    mods = ["susp_ros.core"] + [f"susp_ros.core.{m}" for m in core_modules()]
+    mods = ["susp_ros.core", "susp_ros.errors"] + [f"susp_ros.core.{m}" for m in core_modules()]
     code = (
         "import sys\n"
         + "".join(f"import {m}\n" for m in mods)
@@ -44,7 +52,7 @@ def test_core_imports_no_ros():
 
 def test_core_sources_name_no_ros_package():
     """Static check as well: no import statement of a ROS package in the core's source."""
-    for path in CORE.glob("*.py"):
+    for path in [*CORE.rglob("*.py"), ROOT / "susp_ros" / "errors.py"]:
         for n, line in enumerate(path.read_text().splitlines(), 1):
             s = line.strip()
             if s.startswith(("import ", "from ")):

@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 from scipy.signal import welch
 
-from susp_ros.core.errors import ConfigError, RoadFileError
+from susp_ros.errors import ConfigError, RoadFileError
 from susp_ros.core.road import (
     Bump,
     ISO8608Road,

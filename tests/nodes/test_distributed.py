@@ -115,7 +115,7 @@ def test_discovered_evaluators_give_the_local_result_and_a_late_one_is_used(tmp_
 
 
 def test_too_few_evaluators_is_a_clear_bounded_error(tmp_path):
-    from susp_ros.graph import GraphError
+    from susp_ros.errors import GraphError
 
     t0 = time.monotonic()
     with pytest.raises(GraphError, match=r"only 0 of 2 evaluator\(s\) matching '\*nobody\*'"):
@@ -147,7 +147,8 @@ def test_graph_backend_over_two_graphs_equals_one_graph(tmp_path):
 @pytest.fixture
 def hosts():
     """Two network namespaces joined by a veth pair, as two hosts (removed at the end, even on failure)."""
-    from susp_ros.netns import NetnsError, two_hosts
+    from susp_ros.errors import NetnsError
+    from susp_ros.netns import two_hosts
 
     try:
         cm = two_hosts()

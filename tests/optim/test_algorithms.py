@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from conftest import Sphere
 
-from susp_ros.core.errors import ParameterError
+from susp_ros.errors import ParameterError
 from susp_ros.optim import METHODS, ProgressInfo, SearchSpace, non_dominated, run
 
 BUDGET = {"ga": 2000, "sa": 2000, "sa-scipy": 600, "nsga2": 400}

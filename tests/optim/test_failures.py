@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from conftest import Sphere
 
-from susp_ros.core.errors import SuspError
+from susp_ros.errors import SuspError
 from susp_ros.optim import EvaluationError, SearchSpace, TrialLog, read_trial_log, run
 
 

@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING, Any
 from .errors import ConfigError
 from .core.lqr import WEIGHT_GROUPS, log_weights
 from .core.params import load_params_file, vehicle_from_mapping
-from .core.road import make_road
+from .core.road import road_from_flat  # re-exported: the road registry's
 
 if TYPE_CHECKING:  # core.evaluate (the batch evaluator) is imported where an EpisodeConfig is built:
     from .core.evaluate import EpisodeConfig  # the road node, which needs only road_from_flat, never loads it
@@ -89,33 +89,6 @@ NODE_KEYS = frozenset({
     "reset_timeout", "result_timeout", "feedback_period", "clock_period", "qos_depth", "reset_nodes", "lookahead",
     "check_design", "progress_period", "block", "controller_rate", "chunk",
 })
-
-
-def road_from_flat(flat: dict[str, Any], a: float, b: float) -> Any:
-    """Road from flattened parameters ``road.type`` and ``road.<type>.<key>`` (the node's schema).
-
-    ``road.type: csv`` reads ``road.csv.path`` at ``road.csv.speed`` (and ``method``, ``outside``,
-    ``start_time``).  Keys of other types than ``road.type`` are checked but not used, so one
-    file can hold several set-ups; an unknown or misplaced key (``road.right_delay``,
-    ``road.csv.foo``) or a bad value is refused with the words of
-    :func:`~susp_ros.core.road.road_key_reason`, the validator of the ``road_profile`` node.
-    """
-    from .core.road import CSV_KEYS, MeasuredRoad, road_key_reason
-
-    for k, v in flat.items():
-        if k.startswith("road.") and (why := road_key_reason(k, v)):
-            raise ConfigError(why)
-    kind = flat.get("road.type", "paper")
-    if kind == "csv":
-        path = flat.get("road.csv.path")
-        if not path:
-            raise ConfigError("road.type is 'csv' but road.csv.path is not set")
-        kw = {k: flat[f"road.csv.{k}"] for k in CSV_KEYS if k != "path" and f"road.csv.{k}" in flat}
-        return MeasuredRoad.from_csv(path, a=a, b=b, **kw)
-    prefix = f"road.{kind}."
-    spec: dict[str, Any] = {"type": kind}
-    spec.update({k[len(prefix):]: v for k, v in flat.items() if k.startswith(prefix)})
-    return make_road(spec, a=a, b=b)
 
 
 def episode_config_from_flat(flat: dict[str, Any], **kw: Any) -> EpisodeConfig:

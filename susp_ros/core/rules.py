@@ -28,7 +28,7 @@ from typing import Any
 
 from ..errors import ParameterError
 
-__all__ = ["Rule", "RULES", "LOG_WEIGHT_RULE", "reason", "require", "MIN_EPISODE_S", "MAX_EPISODE_S", "WK_RATE_OK_HZ"]
+__all__ = ["Rule", "RULES", "LOG_WEIGHT_RULE", "reason", "require", "require_rule", "MIN_EPISODE_S", "MAX_EPISODE_S", "WK_RATE_OK_HZ"]
 
 #: shortest episode (s): the ISO 2631-1 running RMS (MTVV) integrates over 1 s, and the Wk filter's
 #: 0.4 Hz band limit needs about as long to settle; a shorter episode has no meaningful metric
@@ -62,22 +62,30 @@ class Rule:
             s = "finite"
         return s + (f" {self.unit}" if self.unit and self.unit != "-" else "")
 
-    def reason(self, name: str, value: Any) -> str | None:
-        what = f" ({self.text})" if self.text else ""
+    def fault(self, value: Any) -> str | None:
+        """What is wrong with ``value`` (``"must be a number"``, ``"must be > 0 m/s"`` ...), or None if it obeys the rule."""
         kind = "an integer" if self.integer else "a number"
         if isinstance(value, bool) or not isinstance(value, numbers.Real):
-            return f"{name} = {value!r} must be {kind}{what}"
+            return f"must be {kind}"
         v = float(value)
         if not math.isfinite(v):
-            return f"{name} = {value!r} must be finite, in {self.describe()}{what}"
+            if self.lo is None and self.hi is None:
+                return "must be finite" + (f" (in {self.unit})" if self.unit and self.unit != "-" else "")
+            return f"must be finite, in {self.describe()}"
         if self.integer and not v.is_integer():
-            return f"{name} = {value!r} must be an integer{what}"
+            return "must be an integer"
         low = self.lo is not None and (v <= self.lo if self.lo_open else v < self.lo)
         high = self.hi is not None and v > self.hi
         if low or high:
-            return f"{name} = {value!r} must be {'in ' if self.lo is not None and self.hi is not None else ''}" \
-                   f"{self.describe()}{what}"
+            return f"must be {'in ' if self.lo is not None and self.hi is not None else ''}{self.describe()}"
         return None
+
+    def reason(self, name: str, value: Any) -> str | None:
+        """``"<name> = <value> <fault> (<text>)"``, or None if ``value`` obeys the rule."""
+        fault = self.fault(value)
+        if fault is None:
+            return None
+        return f"{name} = {value!r} {fault}" + (f" ({self.text})" if self.text else "")
 
 
 def _pos(hi: float, unit: str, text: str) -> Rule:
@@ -143,4 +151,16 @@ def require(name: str, value: Any) -> float:
     why = reason(name, value)
     if why:
         raise ParameterError(why)
+    return float(value)
+
+
+def require_rule(name: str, value: Any, rule: Rule, *, error: type[Exception] = ParameterError) -> float:
+    """``float(value)`` if it obeys ``rule``, else raise ``error("<name> <fault> (<text>), got <value>")``.
+
+    The fault is :meth:`Rule.fault`'s, the words of :func:`reason`; the value is named last
+    because ``name`` here is an attribute (``Bump.length``), not a parameter a user typed.
+    """
+    fault = rule.fault(value)
+    if fault:
+        raise error(f"{name} {fault}" + (f" ({rule.text})" if rule.text else "") + f", got {value!r}")
     return float(value)

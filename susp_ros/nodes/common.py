@@ -56,6 +56,7 @@ from ..errors import ConfigError, SuspError
 from ..core.lqr import DEFAULT_LOG_WEIGHTS, WEIGHT_GROUPS
 from ..core.params import DESIGN_BOUNDS, DESIGN_NAMES, Design, Vehicle, load_params_file
 from ..core.params import yaml_loader
+from ..core.road import road_parameters
 from ..core.rules import LOG_WEIGHT_RULE, RULES
 from ..core.rules import reason as core_reason
 from ..rosenv import CLOCK_TOPIC, discovery_defaults, namespace_args, normalize_namespace
@@ -234,6 +235,9 @@ LQR_SPECS: list[ParamSpec] = [
               LOG_WEIGHT_RULE.lo, LOG_WEIGHT_RULE.hi)
     for g in WEIGHT_GROUPS
 ] + [core_spec("lqr.r", 1.0, "LQR control weight R = r I on forces in N [1/N^2]")]
+#: ``road.type`` and every ``road.<type>.<key>`` (the core's road registry; checked by its road_key_reason)
+ROAD_SPECS: list[ParamSpec] = [ParamSpec(p.name, p.default, p.description, choices=p.choices)
+                               for p in road_parameters()]
 
 
 class _LaneGroup(CallbackGroup):

@@ -19,12 +19,11 @@ from ..config import road_from_flat
 from ..errors import SuspError
 from ..core.evaluate import EpisodeConfig, evaluate
 from ..core.params import DESIGN_NAMES
-from .common import LQR_SPECS, VEHICLE_SPECS, ParamSpec, SuspNode, core_spec, run_node
+from .common import LQR_SPECS, ROAD_SPECS, VEHICLE_SPECS, ParamSpec, SuspNode, core_spec, run_node
 from .convert import result_to_msg
-from .road_profile import SPECS as ROAD_SPECS
 
 NODE = "evaluator"
-SPECS: list[ParamSpec] = VEHICLE_SPECS + LQR_SPECS + [s for s in ROAD_SPECS if s.name.startswith("road.")] + [
+SPECS: list[ParamSpec] = VEHICLE_SPECS + LQR_SPECS + ROAD_SPECS + [
     core_spec("duration", 10.0, "episode duration [s]"),
     core_spec("rate", 1000.0, "plant rate [Hz]"),
     ParamSpec("controller_rate", 1000.0, "LQR update rate [Hz]; must divide the plant rate", 1.0, 100000.0,

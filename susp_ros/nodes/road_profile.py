@@ -10,8 +10,6 @@ the road stays close to sim time for anyone watching.
 """
 from __future__ import annotations
 
-import dataclasses
-
 import numpy as np
 from rosgraph_msgs.msg import Clock as ClockMsg
 from susp_interfaces.msg import RoadInput
@@ -22,6 +20,7 @@ from ..core import road as road_mod
 from ..errors import SuspError
 from .common import (
     FLUSH_SPEC,
+    ROAD_SPECS,
     TOPIC_CLOCK,
     TOPIC_ROAD,
     ParamSpec,
@@ -37,45 +36,11 @@ from .convert import stamp, stamp_to_sec
 
 NODE = "road_profile"
 
-_TYPES: dict[str, type] = {
-    "paper": road_mod.PaperDoubleDepression, "bump": road_mod.Bump, "pothole": road_mod.Pothole,
-    "step": road_mod.Step, "iso8608": road_mod.ISO8608Road,
-}
-_UNITS = {"h": "m", "wavelength": "m", "speed": "m/s", "right_delay": "s", "start_time": "s", "sign": "-",
-          "height": "m", "length": "m", "depth": "m", "rise_length": "m", "n_min": "cycle/m",
-          "n_max": "cycle/m", "n_components": "-", "waviness": "-", "fade_in": "m", "seed": "-",
-          "road_class": "A..H"}
-
-
-def _road_specs() -> list[ParamSpec]:
-    specs = [ParamSpec("road.type", "paper", "road profile kind: paper, bump, pothole, step, iso8608, csv",
-                       choices=(*_TYPES, "csv")),
-             ParamSpec("road.csv.path", "", "measured profile CSV with columns x (m), left, right (m) or z"),
-             ParamSpec("road.csv.speed", 20.0, "vehicle speed over the measured profile [m/s]"),
-             ParamSpec("road.csv.method", "cubic", "interpolation of the measured profile: cubic or linear",
-                       choices=("cubic", "linear")),
-             ParamSpec("road.csv.outside", "zero", "elevation outside the record: zero or hold",
-                       choices=("zero", "hold")),
-             ParamSpec("road.csv.start_time", 0.0, "time the front axle reaches the record's first x (>= 0) [s]"),
-             ParamSpec("lookahead", 200, "road samples published ahead of the clock [steps]", 1, 100000),
-             ParamSpec("qos_depth", 10000, "history depth of /road_input [-]", 10, 1000000, read_only=True),
-             FLUSH_SPEC]
-    for kind, cls in _TYPES.items():
-        for f in dataclasses.fields(cls):
-            if f.name in ("a", "b") or not f.init:
-                continue
-            default = f.default if f.default is not dataclasses.MISSING else None
-            if default is None:
-                default = {"height": 0.05, "length": 5.0, "depth": 0.05}.get(f.name, 0.0)
-            if f.name == "seed":
-                default = int(default or 0)
-            unit = _UNITS.get(f.name, "-")
-            # validated by road_key_reason (the road class itself), as susp eval does
-            specs.append(ParamSpec(f"road.{kind}.{f.name}", default, f"{cls.__name__} {f.name} [{unit}]"))
-    return specs
-
-
-SPECS = _road_specs()
+SPECS: list[ParamSpec] = ROAD_SPECS + [
+    ParamSpec("lookahead", 200, "road samples published ahead of the clock [steps]", 1, 100000),
+    ParamSpec("qos_depth", 10000, "history depth of /road_input [-]", 10, 1000000, read_only=True),
+    FLUSH_SPEC,
+]
 
 
 class RoadProfileNode(SuspNode):

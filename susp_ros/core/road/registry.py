@@ -41,8 +41,10 @@ def _csv_factory(*, path: str | os.PathLike[str], speed: float = 20.0, a: float 
 class RoadType:
     """A road type of the configuration: ``{"type": name, key: value ...}`` or ``road.<name>.<key>``.
 
-    ``keys`` are the parameters of ``build`` except the axle distances ``a``, ``b`` (they come
-    from the vehicle); their defaults are ``build``'s, checked against it when the entry is made.
+    ``keys`` are the parameters of :attr:`factory` except the axle distances ``a``, ``b`` (they
+    come from the vehicle), in its order (checked when the entry is made); their defaults, and
+    which are required, are the factory's.  ``descriptions`` and ``units`` override the node
+    parameter text ``"<Class> <key> [<unit of the key's rule>]"``.
     """
 
     name: str
@@ -51,12 +53,11 @@ class RoadType:
     build: Callable[..., Road] | None = None
     descriptions: Mapping[str, str] = field(default_factory=dict)
     choices: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
+    units: Mapping[str, str] = field(default_factory=dict)
     defaults: Mapping[str, Any] = field(init=False)
     required: tuple[str, ...] = field(init=False)
 
     def __post_init__(self) -> None:
-        if self.build is None:
-            object.__setattr__(self, "build", self.cls)
         params = inspect.signature(self.factory).parameters
         if tuple(k for k in params if k not in ("a", "b")) != self.keys:
             raise TypeError(f"road type {self.name!r}: keys {self.keys} are not the parameters of {self.factory}")
@@ -67,15 +68,15 @@ class RoadType:
 
     @property
     def factory(self) -> Callable[..., Road]:
-        assert self.build is not None
-        return self.build
+        """What builds the road from its keys and ``a``, ``b``: ``build``, else the class itself."""
+        return self.build or self.cls
 
     def describe(self, key: str) -> str:
         """Text of the node parameter ``road.<name>.<key>``, with its unit in brackets."""
         if key in self.descriptions:
             return self.descriptions[key]
         r = self.cls.FLOAT_RULES.get(key)
-        unit = "A..H" if key == "road_class" else (r.unit if r is not None and r.unit else "-")
+        unit = self.units.get(key) or (r.unit if r is not None and r.unit else "-")
         return f"{self.cls.__name__} {key} [{unit}]"
 
     def probe(self, key: str, value: Any) -> None:
@@ -93,7 +94,7 @@ ROAD_TYPES: Mapping[str, RoadType] = MappingProxyType({t.name: t for t in (
     RoadType("pothole", Pothole, ("depth", "length", *_EVENT_KEYS)),
     RoadType("step", Step, ("height", "speed", "start_time", "rise_length", "right_delay")),
     RoadType("iso8608", ISO8608Road, ("road_class", "speed", "length", "seed", "n_min", "n_max", "n_components",
-                                      "spacing", "waviness", "fade_in")),
+                                      "spacing", "waviness", "fade_in"), units={"road_class": "A..H"}),
     RoadType("csv", MeasuredRoad, ("path", "speed", "method", "outside", "start_time"), build=_csv_factory,
              descriptions={
                  "path": "measured profile CSV with columns x (m), left, right (m) or z",

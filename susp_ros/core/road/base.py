@@ -32,7 +32,7 @@ def rule(unit: str = "", *, positive: bool = False, nonnegative: bool = False) -
     return Rule(0.0 if positive or nonnegative else None, lo_open=positive, unit=unit)
 
 
-#: rules shared by every road: speed and the axle distances
+#: rules shared by the roads: speed, axle distances, start time and the right-side delay
 SPEED = rule("m/s", positive=True)
 AXLE = rule("m", nonnegative=True)
 START_TIME = rule("s", nonnegative=True)
@@ -40,7 +40,7 @@ DELAY = rule("s")
 
 
 def real(owner: str, name: str, value: Any, r: Rule) -> float:
-    """``value`` as a float if it obeys ``rule``, else :class:`ConfigError` naming ``owner.name``."""
+    """``value`` as a float if it obeys ``r``, else :class:`ConfigError` naming ``owner.name``."""
     return require_rule(f"{owner}.{name}", value, r, error=ConfigError)
 
 

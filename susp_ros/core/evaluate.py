@@ -364,8 +364,7 @@ def _subset(disc: Any, idx: np.ndarray) -> Any:
 
 
 def _merge(acc: EpisodeAccumulator, sub: EpisodeAccumulator, idx: np.ndarray) -> None:
-    for name in ("_max", "_sum2", "_sum4", "_peak", "_run_max", "_finite", "_force"):
-        getattr(acc, name)[idx] = getattr(sub, name)
+    acc.take(sub, idx)
 
 
 def _law_subset(law: ControlLaw, idx: np.ndarray) -> ControlLaw:

@@ -1,14 +1,21 @@
 """Episode metrics: the paper's Table 3 rows, ISO 2631-1 values, g1..g17 and the objective.
 
 One streaming accumulator, :class:`EpisodeAccumulator`, is the only place these
-are computed: the batch evaluator feeds it large time blocks of every design
-at once, the ``iso_metrics`` node feeds it the samples of one design as they
-arrive.  Both therefore give the same numbers.
+are computed in Python: the batch evaluator feeds it large time blocks of every
+design at once, the ``iso_metrics`` node feeds it the samples of one design as
+they arrive, so both give the same numbers.  Its ISO 2631-1 values (weighted
+RMS, MTVV, VDV, crest factor) are those of the package's one implementation,
+:class:`susp_ros.core.iso2631.MetricSums`.  The fused numba kernel of
+:mod:`susp_ros.core.simulate` is the one other place: a compiled fast path that
+accumulates the same sums and hands them over with :meth:`EpisodeAccumulator.set_totals`
+(tested against this module).
 
 Definitions (every signal sampled at the plant rate, samples k = 0..N):
 
 * ``seat_wrms`` / ``body_wrms``: RMS over the whole episode of the seat /
-  sprung-mass (CG) vertical acceleration weighted with ISO 2631-1 Wk.
+  sprung-mass (CG) vertical acceleration weighted with ISO 2631-1 Wk;
+  ``*_mtvv`` (1 s running RMS), ``*_vdv``, ``seat_crest_factor`` (NaN for a
+  zero seat signal, where peak / RMS is undefined): :mod:`susp_ros.core.iso2631`.
 * ``*_max``: maximum absolute value over the episode of the raw signal.
 * ``seat_jerk_max`` / ``body_jerk_max``: max |j| with the jerk taken as the
   backward difference of the sampled acceleration, j[k] = (a[k] - a[k-1]) fs,
@@ -202,7 +209,9 @@ class EpisodeAccumulator:
 
     Feed it blocks of the needed output rows (see :data:`NEEDED_OUTPUTS`) in
     time order with :meth:`update`; :meth:`result` gives the metrics of what
-    has been fed so far.
+    has been fed so far.  The ISO 2631-1 values of the seat and the body are a
+    :class:`~susp_ros.core.iso2631.RunningAssessment` of shape (P, 2), the
+    package's one implementation of them.
 
     Parameters
     ----------
@@ -217,32 +226,16 @@ class EpisodeAccumulator:
     P: int
     fs: float
     mtvv_tau: float = 1.0
-    _filt: Any = field(init=False, repr=False)
+    _iso: iso2631.RunningAssessment = field(init=False, repr=False)
     _max: np.ndarray = field(init=False, repr=False)
-    _sum2: np.ndarray = field(init=False, repr=False)
-    _sum4: np.ndarray = field(init=False, repr=False)
-    _peak: np.ndarray = field(init=False, repr=False)
-    _ring: np.ndarray = field(init=False, repr=False)
-    _s_last: np.ndarray = field(init=False, repr=False)
-    _run_max: np.ndarray = field(init=False, repr=False)
     _n: int = field(init=False, default=0)
     _last_acc: np.ndarray = field(init=False, repr=False)
     _finite: np.ndarray = field(init=False, repr=False)
     _force: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
-        self._filt = iso2631.WeightingFilter("Wk", self.fs, shape=(self.P, 2))
+        self._iso = iso2631.RunningAssessment("Wk", self.fs, self.mtvv_tau, shape=(self.P, 2))
         self._max = np.zeros((self.P, len(_MAXED)))
-        self._sum2 = np.zeros((self.P, 2))
-        self._sum4 = np.zeros((self.P, 2))
-        self._peak = np.zeros((self.P, 2))
-        self._nt = max(1, int(round(self.mtvv_tau * self.fs)))
-        # squared weighted values of the last tau seconds (zeros before t=0)
-        # cumulative sums S of the squared weighted values: the last nt of them
-        # (zeros before t = 0) and the latest one
-        self._ring = np.zeros((self.P, 2, self._nt))
-        self._s_last = np.zeros((self.P, 2))
-        self._run_max = np.zeros((self.P, 2))
         self._finite = np.ones(self.P, dtype=bool)
         self._last_acc = np.zeros((self.P, 2))
         # per corner: sum F^2, sum |F v|, max |F v|
@@ -257,7 +250,7 @@ class EpisodeAccumulator:
         """Add a block of samples, ``y`` of shape (P, len(NEEDED_OUTPUTS), nb).
 
         Any block size gives the same numbers (to rounding): the filter and the
-        cumulative sums carry their state across blocks.
+        running sums carry their state across blocks.
         """
         nb = y.shape[-1]
         if nb == 0:
@@ -282,12 +275,7 @@ class EpisodeAccumulator:
         self._last_acc = acc[:, :, -1].copy()
         np.maximum(self._max[:, _JERK_ROWS], d * self.fs, out=d)
         self._max[:, _JERK_ROWS] = d
-        aw = self._filt.process(acc)
-        np.maximum(self._peak, np.maximum(aw.max(axis=2), -aw.min(axis=2)), out=self._peak)
-        a2 = np.multiply(aw, aw, out=aw)
-        self._sum2 += a2.sum(axis=2)
-        self._sum4 += (a2 * a2).sum(axis=2)
-        self._window(a2)
+        self._iso.update(acc)
         f = y[:, _FORCE_ROWS, :]
         pw = np.abs(f * y[:, _RATE_ROWS, :])
         self._force[:, 0:4] += (f * f).sum(axis=2)
@@ -295,63 +283,15 @@ class EpisodeAccumulator:
         np.maximum(self._force[:, 8:12], pw.max(axis=2), out=self._force[:, 8:12])
         self._n += nb
 
-    def _window(self, a2: np.ndarray) -> None:
-        """Running sums over the last tau seconds from the cumulative sum S of a2.
-
-        S is carried across blocks sample by sample (a cumulative sum that starts
-        from the previous block's last value), and ``self._ring`` keeps the last
-        ``nt`` values of S (zeros before t = 0), so the window ending at sample k is
-        S[k] - S[k - nt] whatever the block size.
-        """
-        P, _, nb = a2.shape
-        nt = self._nt
-        s = np.empty((P, 2, nb + 1))
-        s[:, :, 0] = self._s_last
-        s[:, :, 1:] = a2
-        np.cumsum(s, axis=2, out=s)
-        S = s[:, :, 1:]
-        m = min(nt, nb)
-        wmax = (S[:, :, :m] - self._ring[:, :, :m]).max(axis=2)
-        if nb > nt:
-            wmax = np.maximum(wmax, (S[:, :, nt:] - S[:, :, :nb - nt]).max(axis=2))
-        # sqrt and /nt are monotone: max of the running RMS = RMS of the largest window sum
-        np.maximum(self._run_max, np.sqrt(np.maximum(wmax, 0.0) / nt), out=self._run_max)
-        if nb >= nt:
-            self._ring = S[:, :, nb - nt:].copy()
-        else:
-            self._ring = np.concatenate([self._ring[:, :, nb:], S], axis=2)
-        self._s_last = S[:, :, -1].copy()
-
     # -- for the fused kernel (simulate.fused_modal_metrics), which computes the same sums
-    @property
-    def acc_rows(self) -> list[int]:
-        """Rows of seat and body acceleration in the update blocks."""
-        return list(_ACC_ROWS)
-
-    @property
-    def jerk_rows(self) -> list[int]:
-        """Rows of seat and body jerk (left zero in the blocks, computed here)."""
-        return list(_JERK_ROWS)
-
-    @property
-    def force_rows(self) -> list[int]:
-        """Rows of the actuator forces F1..F4."""
-        return list(_FORCE_ROWS)
-
-    @property
-    def rate_rows(self) -> list[int]:
-        """Rows of the suspension extension rates (for the actuator power)."""
-        return list(_RATE_ROWS)
-
-    @property
-    def filter_sos(self) -> np.ndarray:
-        """Second-order sections of the Wk weighting filter."""
-        return self._filt.sos
-
-    @property
-    def window(self) -> int:
-        """Samples of the MTVV running-RMS window."""
-        return self._nt
+    acc_rows = property(lambda self: list(_ACC_ROWS), doc="Rows of seat and body acceleration in the blocks.")
+    jerk_rows = property(lambda self: list(_JERK_ROWS),
+                         doc="Rows of seat and body jerk (left zero in the blocks, computed here).")
+    force_rows = property(lambda self: list(_FORCE_ROWS), doc="Rows of the actuator forces F1..F4.")
+    rate_rows = property(lambda self: list(_RATE_ROWS),
+                         doc="Rows of the suspension extension rates (for the actuator power).")
+    filter_sos = property(lambda self: self._iso.filter.sos, doc="Second-order sections of the Wk filter.")
+    window = property(lambda self: self._iso.sums.window, doc="Samples of the MTVV running-RMS window.")
 
     def set_totals(self, ymax: np.ndarray, stats: np.ndarray, finite: np.ndarray, samples: int,
                    force: np.ndarray | None = None) -> None:
@@ -359,27 +299,30 @@ class EpisodeAccumulator:
 
         ``ymax`` (P, rows) max |y| (jerk rows: max |jerk|); ``stats`` (P, 8): sums of
         squares and of fourth powers of the weighted seat/body accelerations, their
-        peaks, and their largest running window sums of squares; ``force`` (P, 12) per
+        peaks, and their largest running window sums of squares
+        (:meth:`~susp_ros.core.iso2631.MetricSums.set_totals`); ``force`` (P, 12) per
         corner sum F^2, sum |F v| and max |F v| (None: zeros, a passive episode).
         Only :meth:`result` may follow (the streaming state is not set).
         """
         self._force = np.zeros((ymax.shape[0], 12)) if force is None else np.array(force, dtype=float)
         self._max = np.array(ymax, dtype=float)
-        self._sum2 = stats[:, 0:2].copy()
-        self._sum4 = stats[:, 2:4].copy()
-        self._peak = stats[:, 4:6].copy()
-        self._run_max = np.sqrt(np.maximum(stats[:, 6:8], 0.0) / self._nt)
+        self._iso.sums.set_totals(samples, stats[:, 0:2], stats[:, 2:4], stats[:, 4:6], stats[:, 6:8])
         self._finite = np.array(finite, dtype=bool)
         self._n = int(samples)
+
+    def take(self, other: EpisodeAccumulator, idx: np.ndarray) -> None:
+        """Overwrite designs ``idx`` with the totals of ``other`` (which holds exactly those designs)."""
+        for name in ("_max", "_finite", "_force"):
+            getattr(self, name)[idx] = getattr(other, name)
+        self._iso.sums.take(other._iso.sums, idx)
 
     def running(self) -> dict[str, np.ndarray]:
         """Values so far (for progress displays): weighted RMS of seat and body,
         the seat's running RMS over the last tau and the max |seat acceleration|."""
-        n = max(self._n, 1)
-        wrms = np.sqrt(self._sum2 / n)
-        win = np.maximum(self._s_last[:, 0] - self._ring[:, 0, 0], 0.0) if self._n else np.zeros(self.P)
+        sums = self._iso.sums
+        wrms = sums.a_w if self._n else np.zeros((self.P, 2))
         return {"seat_wrms": wrms[:, 0], "body_wrms": wrms[:, 1],
-                "seat_running_rms": np.sqrt(win / self._nt),
+                "seat_running_rms": np.sqrt(sums.current_window()[:, 0] / sums.window),
                 "seat_acc_max": self._max[:, _ROW["seat_acc"]].copy()}
 
     def result(self, model: FullCarModel, limits: Limits = Limits()) -> dict[str, np.ndarray]:
@@ -387,8 +330,6 @@ class EpisodeAccumulator:
         n = max(self._n, 1)
         mx = self._max
         r: dict[str, np.ndarray] = {}
-        wrms = np.sqrt(self._sum2 / n)
-        r["seat_wrms"], r["body_wrms"] = wrms[:, 0], wrms[:, 1]
         for k, row in (("seat_acc_max", "seat_acc"), ("body_acc_max", "body_acc"),
                        ("seat_disp_max", "seat_disp"), ("body_disp_max", "body_disp"),
                        ("pitch_max_rad", "pitch"), ("pitch_acc_max", "pitch_acc"),
@@ -397,22 +338,21 @@ class EpisodeAccumulator:
             r[k] = mx[:, _ROW[row]].copy()
         r["pitch_max_deg"] = np.degrees(r["pitch_max_rad"])
         r["roll_max_deg"] = np.degrees(r["roll_max_rad"])
-        r["travel_max"] = mx[:, [_ROW[f"travel_{i}"] for i in range(1, 5)]]
-        r["wheel_disp_max"] = mx[:, [_ROW[f"wheel_disp_{i}"] for i in range(1, 5)]]
-        r["tyre_defl_max"] = mx[:, [_ROW[f"tyre_defl_{i}"] for i in range(1, 5)]]
-        r["actuator_force_max"] = mx[:, [_ROW[f"force_{i}"] for i in range(1, 5)]]
+        for k, q in (("travel_max", "travel"), ("wheel_disp_max", "wheel_disp"),
+                     ("tyre_defl_max", "tyre_defl"), ("actuator_force_max", "force")):
+            r[k] = mx[:, [_ROW[f"{q}_{i}"] for i in range(1, 5)]]
         r["actuator_force_rms"] = np.sqrt(self._force[:, 0:4] / n)
         r["actuator_power_mean"] = self._force[:, 4:8] / n
         r["actuator_power_max"] = self._force[:, 8:12].copy()
         r["tyre_load_ratio_max"] = r["tyre_defl_max"] * model.vehicle.kt / static_wheel_loads(model)
         r["natural_freq_hz"] = body_mode_frequency(model)
         r["front_ride_freq_hz"], r["rear_ride_freq_hz"] = ride_frequencies(model)
-        dt = 1.0 / self.fs
-        r["seat_mtvv"], r["body_mtvv"] = self._run_max[:, 0], self._run_max[:, 1]
-        vdv = (self._sum4 * dt) ** 0.25
-        r["seat_vdv"], r["body_vdv"] = vdv[:, 0], vdv[:, 1]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            r["seat_crest_factor"] = np.where(wrms[:, 0] > 0, self._peak[:, 0] / wrms[:, 0], 0.0)
+        iso = self._iso.sums
+        for signal, col in (("seat", 0), ("body", 1)):
+            r[f"{signal}_wrms"] = iso.a_w[:, col]
+            r[f"{signal}_mtvv"] = iso.mtvv[:, col]
+            r[f"{signal}_vdv"] = iso.vdv[:, col]
+        r["seat_crest_factor"] = iso.crest_factor[:, 0]
         g = constraints(r, limits)
         obj = objective(r["seat_wrms"], g, limits)
         ok = self._finite & np.all(np.isfinite(g), axis=1) & np.isfinite(obj)

@@ -28,7 +28,7 @@ from typing import Any
 
 from ..errors import ParameterError
 
-__all__ = ["Rule", "RULES", "LOG_WEIGHT_RULE", "reason", "require", "MIN_EPISODE_S", "MAX_EPISODE_S", "WK_RATE_OK_HZ"]
+__all__ = ["Rule", "RULES", "LOG_WEIGHT_RULE", "reason", "require", "check_real", "MIN_EPISODE_S", "MAX_EPISODE_S", "WK_RATE_OK_HZ"]
 
 #: shortest episode (s): the ISO 2631-1 running RMS (MTVV) integrates over 1 s, and the Wk filter's
 #: 0.4 Hz band limit needs about as long to settle; a shorter episode has no meaningful metric
@@ -141,6 +141,23 @@ def reason(name: str, value: Any) -> str | None:
 def require(name: str, value: Any) -> float:
     """``float(value)`` if :func:`reason` has nothing against it, else raise :class:`ParameterError`."""
     why = reason(name, value)
+    if why:
+        raise ParameterError(why)
+    return float(value)
+
+
+def check_real(name: str, value: Any, rule: Rule) -> float:
+    """``float(value)`` if ``rule`` accepts it, else raise :class:`ParameterError` with the rule's words.
+
+    For a value that is not a user-settable parameter of :data:`RULES` (a function argument such
+    as a sampling rate), so that it is refused in the same words as the parameters are::
+
+        >>> check_real("fs", 0.0, Rule(0.0, lo_open=True, unit="Hz", text="sampling rate"))
+        Traceback (most recent call last):
+        ...
+        susp_ros.errors.ParameterError: fs = 0.0 must be > 0 Hz (sampling rate)
+    """
+    why = rule.reason(name, value)
     if why:
         raise ParameterError(why)
     return float(value)

@@ -409,7 +409,7 @@ def test_bad_sampling_rate(fs: object) -> None:
         lambda: iso.vdv(np.ones(10), fs),  # type: ignore[arg-type]
         lambda: iso.running_rms(np.ones(10), fs),  # type: ignore[arg-type]
     ):
-        with pytest.raises(ParameterError, match=r"fs=") as exc:
+        with pytest.raises(ParameterError, match=r"fs = ") as exc:
             call()
         assert repr(fs) in str(exc.value)
 

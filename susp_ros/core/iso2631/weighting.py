@@ -1,4 +1,4 @@
-"""ISO 2631-1:1997 whole-body vibration: frequency weightings and comfort metrics.
+"""ISO 2631-1:1997 frequency weightings: analog definition and digital filters.
 
 Pure numerical core (NumPy/SciPy only, no ROS).  All signal functions take
 arrays of shape ``(..., N)`` with time on the last axis; accelerations are in
@@ -57,50 +57,36 @@ towards Nyquist (at fs = 1000 Hz: +0.16 % at 200 Hz, +16 % at 400 Hz, where
 |Wk| < 0.002).  Phase is not matched exactly (the sections are minimum
 phase, as the analog ones are).
 
-Metrics
--------
-ISO 2631-1:1997 clause 6: weighted r.m.s. ``a_w`` (6.1, eq. 1), running
-r.m.s. with integration time ``tau`` (6.3.1, eq. 2) and its maximum MTVV,
-fourth power vibration dose value VDV (6.3.2), crest factor, the
-applicability rules of the basic method (6.2, 6.3) and the comfort
-reactions of Annex C.
+Arguments: ``name`` is one of :data:`WEIGHTINGS` (``"Wk"``, ``"Wd"``, ``"We"``,
+``"Wc"``), ``fs`` the sampling rate in Hz (finite, > 0); an unknown name or a bad
+rate raises :class:`~susp_ros.errors.ParameterError`.
 """
 from __future__ import annotations
 
 import functools
 import math
-from typing import Any, Final, NamedTuple, Union
+from typing import Any, Final, NamedTuple
 
 import numpy as np
 import numpy.typing as npt
 
-from susp_ros.errors import ParameterError
+from ...errors import ParameterError
+from ..rules import Rule, check_real
 
 __all__ = [
     "WEIGHTINGS",
     "WEIGHTING_PARAMETERS",
     "WeightingParameters",
-    "COMFORT_BANDS",
     "analog_response",
     "weighting_sos",
     "digital_response",
     "weighting_gain_error",
     "apply_weighting",
     "WeightingFilter",
-    "weighted_rms",
-    "running_rms",
-    "mtvv",
-    "vdv",
-    "crest_factor",
-    "assessment",
-    "comfort_band",
-    "comfort_label",
-    "RunningAssessment",
 ]
 
 FloatArray = npt.NDArray[np.float64]
 ComplexArray = npt.NDArray[np.complex128]
-Metric = Union[float, FloatArray]
 
 
 class WeightingParameters(NamedTuple):
@@ -133,28 +119,8 @@ WEIGHTINGS: Final[tuple[str, ...]] = tuple(WEIGHTING_PARAMETERS)
 
 _Q_BAND: Final[float] = 1.0 / math.sqrt(2.0)
 
-#: ISO 2631-1:1997 Annex C comfort reactions (public transport), overlapping
-#: bands in m/s^2 as (label, lower, upper); ``None`` = open end.  The first
-#: band is strict (``a_w < 0.315``), the last strict (``a_w > 2``), the
-#: others are closed intervals ``lower <= a_w <= upper``.
-COMFORT_BANDS: Final[tuple[tuple[str, float | None, float | None], ...]] = (
-    ("not uncomfortable", None, 0.315),
-    ("a little uncomfortable", 0.315, 0.63),
-    ("fairly uncomfortable", 0.5, 1.0),
-    ("uncomfortable", 0.8, 1.6),
-    ("very uncomfortable", 1.25, 2.5),
-    ("extremely uncomfortable", 2.0, None),
-)
-
-# Thresholds of ISO 2631-1:1997 6.2 (crest factor) and 6.3 (MTVV and VDV ratios).
-_CREST_LIMIT: Final[float] = 9.0
-_MTVV_RATIO_LIMIT: Final[float] = 1.5
-_VDV_RATIO_LIMIT: Final[float] = 1.75
-
-# Chunk length for the cumulative sums of the running r.m.s. (bounds the
-# cancellation error of long records).
-_CHUNK: Final[int] = 1 << 16
-
+#: a sampling rate (the rules of :mod:`susp_ros.core.rules`, for a function argument)
+_FS_RULE: Final[Rule] = Rule(0.0, lo_open=True, unit="Hz", text="sampling rate")
 
 
 def _scipy_signal() -> Any:
@@ -182,20 +148,8 @@ def _check_name(name: Any) -> str:
     return name
 
 
-def _check_positive(value: Any, arg: str) -> float:
-    if isinstance(value, (bool, np.bool_)):
-        raise ParameterError(f"{arg}={value!r} must be a positive finite number, not a bool")
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ParameterError(f"{arg}={value!r} must be a positive finite number") from None
-    if not math.isfinite(v) or v <= 0.0:
-        raise ParameterError(f"{arg}={value!r} must be a positive finite number")
-    return v
-
-
 def _check_fs(fs: Any) -> float:
-    return _check_positive(fs, "fs")
+    return check_real("fs", fs, _FS_RULE)
 
 
 def _as_finite(x: Any, arg: str, *, min_ndim: int = 0) -> FloatArray:
@@ -219,15 +173,6 @@ def _as_signal(x: Any, arg: str) -> FloatArray:
     if a.shape[-1] < 1:
         raise ParameterError(f"{arg} must contain at least one sample, got shape {a.shape}")
     return a
-
-
-def _window_length(fs: float, tau: float) -> int:
-    m = int(round(tau * fs))
-    if m < 1:
-        raise ParameterError(
-            f"tau={tau!r} s is shorter than one sample at fs={fs!r} Hz (tau*fs must round to >= 1)"
-        )
-    return m
 
 
 # --------------------------------------------------------------------------
@@ -271,12 +216,10 @@ def _analog_sections(name: str) -> list[tuple[FloatArray, FloatArray, str, float
 
 
 def analog_response(name: str, f: npt.ArrayLike) -> ComplexArray:
-    """Complex analog transfer function ``H(j 2 pi f)`` of an ISO 2631-1 weighting.
+    """Complex analog transfer function ``H(j 2 pi f)`` of the ISO 2631-1 weighting ``name``.
 
     Parameters
     ----------
-    name : {"Wk", "Wd", "We", "Wc"}
-        Weighting.
     f : array_like
         Frequencies in Hz (any shape, finite; ``f = 0`` gives 0).
 
@@ -372,14 +315,7 @@ def _weighting_sos_cached(name: str, fs: float) -> FloatArray:
 
 
 def weighting_sos(name: str, fs: float) -> FloatArray:
-    """Second-order sections of the digital weighting filter.
-
-    Parameters
-    ----------
-    name : {"Wk", "Wd", "We", "Wc"}
-        Weighting.
-    fs : float
-        Sampling rate in Hz (> 0).
+    """Second-order sections of the digital weighting filter ``name`` at ``fs`` Hz.
 
     Returns
     -------
@@ -417,14 +353,10 @@ def weighting_gain_error(name: str, fs: float, f_lo: float = 0.1, f_hi: float = 
 
 
 def digital_response(name: str, fs: float, f: npt.ArrayLike) -> ComplexArray:
-    """Complex frequency response of :func:`weighting_sos` at frequencies ``f``.
+    """Complex frequency response of :func:`weighting_sos` ``(name, fs)`` at frequencies ``f``.
 
     Parameters
     ----------
-    name : {"Wk", "Wd", "We", "Wc"}
-        Weighting.
-    fs : float
-        Sampling rate in Hz (> 0).
     f : array_like
         Frequencies in Hz (any shape, finite).
 
@@ -442,17 +374,13 @@ def digital_response(name: str, fs: float, f: npt.ArrayLike) -> ComplexArray:
 
 
 def apply_weighting(name: str, x: npt.ArrayLike, fs: float) -> FloatArray:
-    """Frequency-weight an acceleration record (zero initial state).
+    """Frequency-weight an acceleration record with weighting ``name`` at ``fs`` Hz (zero initial state).
 
     Parameters
     ----------
-    name : {"Wk", "Wd", "We", "Wc"}
-        Weighting.
     x : array_like, shape (..., N)
         Unweighted acceleration in m/s^2 (or rad/s^2 for ``We``), time on the
         last axis; finite.
-    fs : float
-        Sampling rate in Hz (> 0).
 
     Returns
     -------
@@ -468,17 +396,13 @@ def apply_weighting(name: str, x: npt.ArrayLike, fs: float) -> FloatArray:
 
 
 class WeightingFilter:
-    """Streaming ISO 2631-1 weighting filter that keeps its state between blocks.
+    """Streaming ISO 2631-1 weighting filter ``name`` at ``fs`` Hz that keeps its state between blocks.
 
     Filtering a record in arbitrary blocks (down to one sample at a time)
     gives the same result as :func:`apply_weighting` on the whole record.
 
     Parameters
     ----------
-    name : {"Wk", "Wd", "We", "Wc"}
-        Weighting.
-    fs : float
-        Sampling rate in Hz (> 0).
     shape : tuple of int, optional
         Leading shape of the signals (e.g. ``(2,)`` for seat and body);
         blocks passed to :meth:`process` have shape ``shape + (n,)``.
@@ -543,357 +467,3 @@ class WeightingFilter:
         y, self.zi = _scipy_signal().sosfilt(self.sos, xa, axis=-1, zi=self.zi)
         y = np.asarray(y)
         return y[..., 0] if single else y
-
-
-# --------------------------------------------------------------------------
-# metrics of a weighted signal
-# --------------------------------------------------------------------------
-def _scalar(v: FloatArray) -> Metric:
-    return float(v) if v.ndim == 0 else v
-
-
-def weighted_rms(aw: npt.ArrayLike, fs: float | None = None) -> FloatArray:
-    """Weighted r.m.s. acceleration ``a_w`` over the whole record (ISO 2631-1 eq. 1).
-
-    Parameters
-    ----------
-    aw : array_like, shape (..., N)
-        Weighted acceleration in m/s^2, time on the last axis.
-    fs : float, optional
-        Sampling rate in Hz; only validated (the r.m.s. of uniformly sampled
-        data does not depend on it).
-
-    Returns
-    -------
-    numpy.ndarray, shape (...)
-        ``sqrt(mean(aw**2))`` in m/s^2.
-    """
-    if fs is not None:
-        _check_fs(fs)
-    a = _as_signal(aw, "aw")
-    return np.sqrt(np.mean(a * a, axis=-1))
-
-
-def _window_sums(sq: FloatArray, m: int) -> FloatArray:
-    """Sums of the last ``m`` values of ``sq`` ending at every sample (zeros before 0)."""
-    n = sq.shape[-1]
-    ext = np.concatenate([np.zeros(sq.shape[:-1] + (m,)), sq], axis=-1)
-    out = np.empty(sq.shape)
-    for start in range(0, n, _CHUNK):
-        stop = min(start + _CHUNK, n)
-        c0 = np.cumsum(ext[..., start : stop + m], axis=-1)
-        c0 = np.concatenate([np.zeros(sq.shape[:-1] + (1,)), c0], axis=-1)
-        k = stop - start
-        out[..., start:stop] = c0[..., m + 1 : m + 1 + k] - c0[..., 1 : 1 + k]
-    return np.maximum(out, 0.0)
-
-
-def running_rms(aw: npt.ArrayLike, fs: float, tau: float = 1.0) -> FloatArray:
-    """Running r.m.s. with linear integration (ISO 2631-1:1997 eq. 2).
-
-    ``a_w(t0) = sqrt( (1/tau) * integral_{t0 - tau}^{t0} a_w(t)^2 dt )``,
-    evaluated at every sample as ``sqrt(sum(aw[k-M+1 .. k]**2) / M)`` with
-    ``M = round(tau * fs)`` samples (``tau`` is rounded to a whole number of
-    samples).  Before ``tau`` has elapsed (``k < M - 1``) the sum starts at
-    the first sample and is still divided by ``M``: the signal is taken as
-    zero before the record starts, as the standard's integral implies.
-
-    Parameters
-    ----------
-    aw : array_like, shape (..., N)
-        Weighted acceleration in m/s^2.
-    fs : float
-        Sampling rate in Hz.
-    tau : float, optional
-        Integration time in s (the standard recommends 1 s).
-
-    Returns
-    -------
-    numpy.ndarray, shape (..., N)
-        Running r.m.s. in m/s^2.
-    """
-    fs_v = _check_fs(fs)
-    m = _window_length(fs_v, _check_positive(tau, "tau"))
-    a = _as_signal(aw, "aw")
-    return np.sqrt(_window_sums(a * a, m) / m)
-
-
-def mtvv(aw: npt.ArrayLike, fs: float, tau: float = 1.0) -> FloatArray:
-    """Maximum transient vibration value MTVV (ISO 2631-1:1997 6.3.1).
-
-    Parameters
-    ----------
-    aw : array_like, shape (..., N)
-        Weighted acceleration in m/s^2.
-    fs : float
-        Sampling rate in Hz.
-    tau : float, optional
-        Integration time of the running r.m.s. in s.
-
-    Returns
-    -------
-    numpy.ndarray, shape (...)
-        ``max_t`` of :func:`running_rms`, in m/s^2 (for a record shorter
-        than ``tau`` this is ``sqrt(sum(aw**2) / (tau fs))``).
-    """
-    return np.max(running_rms(aw, fs, tau), axis=-1)
-
-
-def vdv(aw: npt.ArrayLike, fs: float) -> FloatArray:
-    """Fourth power vibration dose value VDV (ISO 2631-1:1997 6.3.2).
-
-    Parameters
-    ----------
-    aw : array_like, shape (..., N)
-        Weighted acceleration in m/s^2.
-    fs : float
-        Sampling rate in Hz.
-
-    Returns
-    -------
-    numpy.ndarray, shape (...)
-        ``(sum(aw**4) / fs) ** 0.25`` in m/s^1.75.
-    """
-    fs_v = _check_fs(fs)
-    a = _as_signal(aw, "aw")
-    a2 = a * a
-    return (np.sum(a2 * a2, axis=-1) / fs_v) ** 0.25
-
-
-def crest_factor(aw: npt.ArrayLike) -> FloatArray:
-    """Crest factor: peak ``max|aw|`` divided by the r.m.s. (ISO 2631-1:1997 6.2).
-
-    Parameters
-    ----------
-    aw : array_like, shape (..., N)
-        Weighted acceleration.
-
-    Returns
-    -------
-    numpy.ndarray, shape (...)
-        Dimensionless; NaN for an all-zero record.
-    """
-    a = _as_signal(aw, "aw")
-    rms = np.sqrt(np.mean(a * a, axis=-1))
-    peak = np.max(np.abs(a), axis=-1)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        return np.where(rms > 0.0, peak / np.where(rms > 0.0, rms, 1.0), np.nan)
-
-
-def _assemble(
-    n: int, fs: float, sum2: FloatArray, sum4: FloatArray, peak: FloatArray, max_ws: FloatArray, m: int
-) -> dict[str, Any]:
-    """Build the assessment dict from accumulated sums (shared by batch and streaming)."""
-    duration = n / fs
-    a_w = np.sqrt(sum2 / n)
-    mt = np.sqrt(max_ws / m)
-    vd = (sum4 / fs) ** 0.25
-    with np.errstate(invalid="ignore", divide="ignore"):
-        pos = a_w > 0.0
-        safe = np.where(pos, a_w, 1.0)
-        cf = np.where(pos, peak / safe, np.nan)
-        mr = np.where(pos, mt / safe, np.nan)
-        vr = np.where(pos, vd / (safe * duration**0.25), np.nan)
-    # NaN (all-zero record) triggers none of the rules: nothing to add to a_w = 0.
-    ok = ~(cf > _CREST_LIMIT) & ~(mr > _MTVV_RATIO_LIMIT) & ~(vr > _VDV_RATIO_LIMIT)
-    return {
-        "a_w": _scalar(a_w),
-        "mtvv": _scalar(mt),
-        "vdv": _scalar(vd),
-        "crest_factor": _scalar(cf),
-        "mtvv_ratio": _scalar(mr),
-        "vdv_ratio": _scalar(vr),
-        "basic_method_sufficient": bool(ok) if ok.ndim == 0 else ok,
-        "peak": _scalar(peak),
-        "duration": duration,
-    }
-
-
-def assessment(aw: npt.ArrayLike, fs: float, tau: float = 1.0) -> dict[str, Any]:
-    """ISO 2631-1:1997 clause 6 evaluation of a weighted acceleration record.
-
-    Parameters
-    ----------
-    aw : array_like, shape (N,) or (..., N)
-        Weighted acceleration in m/s^2 (output of :func:`apply_weighting`).
-    fs : float
-        Sampling rate in Hz.
-    tau : float, optional
-        Integration time of the running r.m.s. in s (1 s in the standard).
-
-    Returns
-    -------
-    dict
-        ``a_w`` (m/s^2), ``mtvv`` (m/s^2), ``vdv`` (m/s^1.75),
-        ``crest_factor`` (peak / a_w), ``mtvv_ratio`` (MTVV / a_w),
-        ``vdv_ratio`` (VDV / (a_w T^(1/4)), T = N / fs the duration),
-        ``basic_method_sufficient`` (crest factor <= 9 and MTVV / a_w <= 1.5
-        and VDV ratio <= 1.75; ISO 2631-1 6.2 and 6.3), ``peak``
-        (max |aw|, m/s^2) and ``duration`` (T, s).  Values are floats / bool
-        for a 1-D record, arrays of shape ``(...)`` otherwise.  For an
-        all-zero record the ratios are NaN and the basic method is reported
-        sufficient.
-    """
-    fs_v = _check_fs(fs)
-    m = _window_length(fs_v, _check_positive(tau, "tau"))
-    a = _as_signal(aw, "aw")
-    sq = a * a
-    return _assemble(
-        a.shape[-1],
-        fs_v,
-        np.sum(sq, axis=-1),
-        np.sum(sq * sq, axis=-1),
-        np.max(np.abs(a), axis=-1),
-        np.max(_window_sums(sq, m), axis=-1),
-        m,
-    )
-
-
-def comfort_band(aw_value: float) -> list[str]:
-    """ISO 2631-1:1997 Annex C comfort reactions whose band contains ``aw_value``.
-
-    The bands overlap, so a value can lie in two of them.
-
-    Parameters
-    ----------
-    aw_value : float
-        Overall weighted r.m.s. acceleration in m/s^2 (>= 0, finite).
-
-    Returns
-    -------
-    list of str
-        Labels in increasing order, e.g. ``0.55 -> ["a little uncomfortable",
-        "fairly uncomfortable"]``.  Bands: < 0.315 not uncomfortable;
-        0.315-0.63 a little uncomfortable; 0.5-1 fairly uncomfortable;
-        0.8-1.6 uncomfortable; 1.25-2.5 very uncomfortable; > 2 extremely
-        uncomfortable (inner limits inclusive).
-    """
-    if isinstance(aw_value, (bool, np.bool_)):
-        raise ParameterError(f"aw_value={aw_value!r} must be a finite number >= 0")
-    try:
-        v = float(aw_value)
-    except (TypeError, ValueError):
-        raise ParameterError(f"aw_value={aw_value!r} must be a finite number >= 0") from None
-    if not math.isfinite(v) or v < 0.0:
-        raise ParameterError(f"aw_value={aw_value!r} must be a finite number >= 0")
-    labels = []
-    for label, lo, hi in COMFORT_BANDS:
-        if lo is None:
-            inside = hi is not None and v < hi
-        elif hi is None:
-            inside = v > lo
-        else:
-            inside = lo <= v <= hi
-        if inside:
-            labels.append(label)
-    return labels
-
-
-def comfort_label(value: float) -> str:
-    """Comfort reaction(s) of :func:`comfort_band` joined with ``" / "``.
-
-    Parameters
-    ----------
-    value : float
-        Overall weighted r.m.s. acceleration in m/s^2.
-
-    Returns
-    -------
-    str
-        E.g. ``"a little uncomfortable / fairly uncomfortable"`` for 0.55.
-    """
-    return " / ".join(comfort_band(value))
-
-
-# --------------------------------------------------------------------------
-# streaming assessment
-# --------------------------------------------------------------------------
-class RunningAssessment:
-    """Online ISO 2631-1 evaluation of raw acceleration arriving in blocks.
-
-    Each :meth:`update` weights the block with a :class:`WeightingFilter`
-    and accumulates the sum of squares, the sum of fourth powers, the peak
-    and the maximum running r.m.s. (a buffer of the last ``round(tau fs)``
-    squared samples).  :meth:`result` equals :func:`assessment` applied to
-    the whole weighted record (to rounding, ~1e-12 relative).
-
-    Parameters
-    ----------
-    name : {"Wk", "Wd", "We", "Wc"}
-        Weighting.
-    fs : float
-        Sampling rate in Hz.
-    tau : float, optional
-        Integration time of the running r.m.s. in s.
-    shape : tuple of int, optional
-        Leading shape of the signals (e.g. ``(2,)`` for seat and body).
-
-    Attributes
-    ----------
-    filter : WeightingFilter
-    n_samples : int
-        Number of samples received.
-    """
-
-    def __init__(self, name: str, fs: float, tau: float = 1.0, shape: tuple[int, ...] = ()) -> None:
-        self.filter: WeightingFilter = WeightingFilter(name, fs, shape)
-        self.fs: float = self.filter.fs
-        self.tau: float = _check_positive(tau, "tau")
-        self._m: int = _window_length(self.fs, self.tau)
-        self.shape: tuple[int, ...] = self.filter.shape
-        self.reset()
-
-    def reset(self) -> None:
-        """Forget all samples and return the filter to rest."""
-        self.filter.reset()
-        self.n_samples: int = 0
-        self._sum2 = np.zeros(self.shape)
-        self._sum4 = np.zeros(self.shape)
-        self._peak = np.zeros(self.shape)
-        self._max_ws = np.zeros(self.shape)
-        self._buf = np.zeros(self.shape + (self._m,))
-
-    def update(self, block: npt.ArrayLike) -> FloatArray:
-        """Weight and accumulate the next block of raw acceleration.
-
-        Parameters
-        ----------
-        block : array_like, shape ``shape + (n,)`` or ``shape``
-            Unweighted acceleration in m/s^2 (``shape`` alone = one sample).
-
-        Returns
-        -------
-        numpy.ndarray
-            The weighted samples, same shape as ``block``.
-        """
-        y = self.filter.process(block)
-        yb = y[..., np.newaxis] if y.shape == self.shape else y
-        n = yb.shape[-1]
-        if n == 0:
-            return y
-        sq = yb * yb
-        self._sum2 = self._sum2 + np.sum(sq, axis=-1)
-        self._sum4 = self._sum4 + np.sum(sq * sq, axis=-1)
-        self._peak = np.maximum(self._peak, np.max(np.abs(yb), axis=-1))
-        m = self._m
-        local = np.concatenate([self._buf, sq], axis=-1)
-        c0 = np.concatenate([np.zeros(self.shape + (1,)), np.cumsum(local, axis=-1)], axis=-1)
-        ws = np.maximum(c0[..., m + 1 : m + 1 + n] - c0[..., 1 : 1 + n], 0.0)
-        self._max_ws = np.maximum(self._max_ws, np.max(ws, axis=-1))
-        self._buf = local[..., -m:].copy()
-        self.n_samples += n
-        return y
-
-    def result(self) -> dict[str, Any]:
-        """Assessment of everything received so far (same keys as :func:`assessment`).
-
-        Raises
-        ------
-        ParameterError
-            If no sample has been received yet.
-        """
-        if self.n_samples == 0:
-            raise ParameterError("RunningAssessment.result(): no samples received yet (n_samples=0)")
-        return _assemble(
-            self.n_samples, self.fs, self._sum2, self._sum4, self._peak, self._max_ws, self._m
-        )

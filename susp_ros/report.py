@@ -163,7 +163,7 @@ def studies(vehicle: Vehicle | None = None) -> dict[str, Any]:
                      ("10 s (ours)", 10.0), ("20 s", 20.0)):
         if T <= t[-1] + 1e-9:
             n = int(round(T * fs)) + 1
-            windows[label] = float(np.sqrt(np.mean(aw[:n] ** 2)))
+            windows[label] = float(iso2631.weighted_rms(aw[:n]))
         else:
             c2 = EpisodeConfig(vehicle=v, mode="passive", duration=T)
             windows[label] = evaluate_one(gp, c2)["seat_wrms"]

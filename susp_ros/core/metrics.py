@@ -1,14 +1,17 @@
 """Episode metrics: the paper's Table 3 rows, ISO 2631-1 values, g1..g17 and the objective.
 
-One streaming accumulator, :class:`EpisodeAccumulator`, is the only place these
-are computed in Python: the batch evaluator feeds it large time blocks of every
-design at once, the ``iso_metrics`` node feeds it the samples of one design as
-they arrive, so both give the same numbers.  Its ISO 2631-1 values (weighted
-RMS, MTVV, VDV, crest factor) are those of the package's one implementation,
-:class:`susp_ros.core.iso2631.MetricSums`.  The fused numba kernel of
-:mod:`susp_ros.core.simulate` is the one other place: a compiled fast path that
-accumulates the same sums and hands them over with :meth:`EpisodeAccumulator.set_totals`
-(tested against this module).
+One streaming accumulator, :class:`EpisodeAccumulator`, computes every
+time-domain episode metric: the batch evaluator feeds it large time blocks of
+every design at once, the ``iso_metrics`` node the samples of one design as they
+arrive, ``susp bag metrics`` the samples of a recorded episode, so all give the
+same numbers.  Its ISO 2631-1 values (weighted RMS, MTVV, VDV, crest factor) are
+those of :class:`susp_ros.core.iso2631.MetricSums`, the package's one
+implementation of them.  The fused numba kernel of :mod:`susp_ros.core.simulate`
+is a compiled fast path of the same sums, handed over with
+:meth:`EpisodeAccumulator.set_totals` (``tests/core/test_evaluate.py`` compares it at
+1e-9 with the stepper path, which feeds this class).  The frequency-domain values of
+:mod:`susp_ros.core.spectral_comfort` are a different quantity (expectations on
+a random road, from the FRFs).
 
 Definitions (every signal sampled at the plant rate, samples k = 0..N):
 

@@ -2,8 +2,10 @@
 
 Subscribes to ``/vehicle_state``; feeds the core's
 :class:`~susp_ros.core.metrics.EpisodeAccumulator` (the very code the batch
-evaluator runs) with the recorded state x, road elevation and actuator force
-of every sample, in blocks of ``block`` samples; publishes running values on
+evaluator runs; its ISO 2631-1 values are the one streaming implementation,
+:class:`~susp_ros.core.iso2631.MetricSums`) with the outputs of the recorded
+state x, road elevation and actuator force of every sample, in blocks of
+``block`` samples; publishes running values on
 ``/iso_metrics/progress`` every ``progress_period`` sim seconds and, after the
 last sample of the episode (N = duration * plant rate, both from the plant's
 reset request), the complete ``/episode_result``.  The vehicle and the design

@@ -177,3 +177,12 @@ def test_metric_sums_refuses_bad_arguments_in_the_rules_words() -> None:
         iso.window_length(100.0, 0.001)
     with pytest.raises(ParameterError, match="no samples"):
         iso.MetricSums(100.0).result()
+
+
+def test_package_serves_every_name_of_its_modules() -> None:
+    """``susp_ros.core.iso2631`` re-exports both modules, so imports of the one-module days work."""
+    from susp_ros.core.iso2631 import evaluation, weighting
+
+    assert sorted(iso.__all__) == sorted(weighting.__all__ + evaluation.__all__)
+    for name in iso.__all__:
+        assert getattr(iso, name) is getattr(weighting if name in weighting.__all__ else evaluation, name)

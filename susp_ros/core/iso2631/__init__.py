@@ -17,7 +17,6 @@ assessment``), as it was when this was one module.
 """
 from __future__ import annotations
 
-from . import evaluation, weighting
 from .evaluation import (
     COMFORT_BANDS,
     MetricSums,
@@ -44,4 +43,11 @@ from .weighting import (
     weighting_sos,
 )
 
-__all__ = [*weighting.__all__, *evaluation.__all__]
+__all__ = [
+    # weighting
+    "WEIGHTINGS", "WEIGHTING_PARAMETERS", "WeightingParameters", "analog_response", "weighting_sos",
+    "digital_response", "weighting_gain_error", "apply_weighting", "WeightingFilter",
+    # evaluation
+    "COMFORT_BANDS", "MetricSums", "window_length", "weighted_rms", "running_rms", "mtvv", "vdv",
+    "crest_factor", "assessment", "comfort_band", "comfort_label", "RunningAssessment",
+]

@@ -82,8 +82,7 @@ _CREST_LIMIT: Final[float] = 9.0
 _MTVV_RATIO_LIMIT: Final[float] = 1.5
 _VDV_RATIO_LIMIT: Final[float] = 1.75
 
-# Samples per block when a whole record is fed to MetricSums (bounds the
-# temporaries and the cancellation error of the running sums of long records).
+# Samples per block when a whole record is fed to MetricSums (bounds its temporaries).
 _CHUNK: Final[int] = 1 << 16
 
 _TAU_RULE: Final[Rule] = Rule(0.0, lo_open=True, unit="s", text="integration time of the running r.m.s.")

@@ -28,7 +28,7 @@ from typing import Any
 
 from ..errors import ParameterError
 
-__all__ = ["Rule", "RULES", "LOG_WEIGHT_RULE", "reason", "require", "require_rule", "MIN_EPISODE_S", "MAX_EPISODE_S", "WK_RATE_OK_HZ"]
+__all__ = ["Rule", "RULES", "LOG_WEIGHT_RULE", "reason", "require", "check_real", "MIN_EPISODE_S", "MAX_EPISODE_S", "WK_RATE_OK_HZ"]
 
 #: shortest episode (s): the ISO 2631-1 running RMS (MTVV) integrates over 1 s, and the Wk filter's
 #: 0.4 Hz band limit needs about as long to settle; a shorter episode has no meaningful metric
@@ -154,13 +154,18 @@ def require(name: str, value: Any) -> float:
     return float(value)
 
 
-def require_rule(name: str, value: Any, rule: Rule, *, error: type[Exception] = ParameterError) -> float:
-    """``float(value)`` if it obeys ``rule``, else raise ``error("<name> <fault> (<text>), got <value>")``.
+def check_real(name: str, value: Any, rule: Rule, *, error: type[Exception] = ParameterError) -> float:
+    """``float(value)`` if ``rule`` accepts it, else raise ``error`` (:class:`ParameterError`) with the rule's words.
 
-    The fault is :meth:`Rule.fault`'s, the words of :func:`reason`; the value is named last
-    because ``name`` here is an attribute (``Bump.length``), not a parameter a user typed.
+    For a value that is not a user-settable parameter of :data:`RULES` (a function argument such
+    as a sampling rate), so that it is refused in the same words as the parameters are::
+
+        >>> check_real("fs", 0.0, Rule(0.0, lo_open=True, unit="Hz", text="sampling rate"))
+        Traceback (most recent call last):
+        ...
+        susp_ros.errors.ParameterError: fs = 0.0 must be > 0 Hz (sampling rate)
     """
-    fault = rule.fault(value)
-    if fault:
-        raise error(f"{name} {fault}" + (f" ({rule.text})" if rule.text else "") + f", got {value!r}")
+    why = rule.reason(name, value)
+    if why:
+        raise error(why)
     return float(value)

@@ -61,12 +61,12 @@ def test_negative_right_delay_gives_a_sane_episode():
 @pytest.mark.parametrize("cls, kw", [(PaperDoubleDepression, {}), (Bump, dict(height=0.05, length=5.0)),
                                      (Step, dict(height=0.05)), (Pothole, dict(depth=0.05, length=5.0))])
 def test_negative_start_time_refused(cls, kw):
-    with pytest.raises(ConfigError, match=r"start_time must be >= 0.*-0\.5"):
+    with pytest.raises(ConfigError, match=r"start_time = -0\.5 must be >= 0"):
         cls(start_time=-0.5, **kw)
 
 
 def test_negative_start_time_refused_for_measured_road():
-    with pytest.raises(ConfigError, match="start_time must be >= 0"):
+    with pytest.raises(ConfigError, match=r"start_time = -1\.0 must be >= 0"):
         MeasuredRoad(x=np.array([0.0, 1.0]), left=np.zeros(2), right=np.zeros(2), start_time=-1.0)
 
 

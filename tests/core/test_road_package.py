@@ -62,11 +62,11 @@ def test_pothole_identity_repr_pickle_and_errors() -> None:
     assert back == pot and type(back) is Pothole
     with pytest.raises(AttributeError):
         pot.height = 1.0  # type: ignore[misc]
-    for kw, words in ((dict(depth=-0.1, length=1.0), "Pothole.depth must be > 0 m, got -0.1"),
-                      (dict(depth=0.0, length=1.0), "Pothole.depth must be > 0 m, got 0.0"),
-                      (dict(depth="x", length=1.0), "Pothole.depth must be a number, got 'x'"),
-                      (dict(depth=0.1, length=0.0), "Pothole.length must be > 0 m, got 0.0"),
-                      (dict(depth=0.1, length=1.0, speed=-2), "Pothole.speed must be > 0 m/s, got -2")):
+    for kw, words in ((dict(depth=-0.1, length=1.0), "Pothole.depth = -0.1 must be > 0 m"),
+                      (dict(depth=0.0, length=1.0), "Pothole.depth = 0.0 must be > 0 m"),
+                      (dict(depth="x", length=1.0), "Pothole.depth = 'x' must be a number"),
+                      (dict(depth=0.1, length=0.0), "Pothole.length = 0.0 must be > 0 m"),
+                      (dict(depth=0.1, length=1.0, speed=-2), "Pothole.speed = -2 must be > 0 m/s")):
         with pytest.raises(ConfigError) as info:
             Pothole(**kw)
         assert str(info.value) == words
@@ -145,8 +145,8 @@ def test_real_road_keys_are_refused_in_the_words_of_rules_reason() -> None:
     assert road_key_reason("road.paper.sign", 0.5) == \
         "road.paper.sign = 0.5: PaperDoubleDepression.sign must be +1 or -1, got 0.5"
     assert road_key_reason("road.iso8608.n_components", 0) == \
-        "road.iso8608.n_components = 0: ISO8608Road.n_components must be in [1, 20000], got 0"
-    with pytest.raises(ConfigError, match=r"^ISO8608Road\.seed must be an integer, got 1\.5$"):
+        "road.iso8608.n_components = 0: ISO8608Road.n_components = 0 must be in [1, 20000]"
+    with pytest.raises(ConfigError, match=r"^ISO8608Road\.seed = 1\.5 must be an integer$"):
         make_road({"type": "iso8608", "seed": 1.5})
 
 
@@ -163,7 +163,7 @@ def test_csv_through_the_registry(tmp_path) -> None:
 # --------------------------------------------------------------------------
 # the one validator
 # --------------------------------------------------------------------------
-def test_rule_reason_words_unchanged_and_require_rule() -> None:
+def test_rule_reason_words_unchanged_and_check_real() -> None:
     # as Rule.reason gave them before Rule.fault
     assert rules.reason("vehicle.kt", -1.0) == "vehicle.kt = -1.0 must be in [10000, 5e+06] N/m (tyre stiffness Kt)"
     assert rules.reason("design.kp", math.nan) == \
@@ -172,13 +172,13 @@ def test_rule_reason_words_unchanged_and_require_rule() -> None:
     assert rules.reason("force_limit", 0.0) == "force_limit = 0.0 must be in (0, 1e+12] N (actuator force limit)"
     assert rules.reason("vehicle.kt", 2e5) is None
     r = rules.Rule(0.0, lo_open=True, unit="m/s", text="speed")
-    assert rules.require_rule("car.speed", 3, r) == 3.0
-    with pytest.raises(ParameterError, match=r"^car\.speed must be > 0 m/s \(speed\), got 0$"):
-        rules.require_rule("car.speed", 0, r)
-    with pytest.raises(ConfigError, match=r"^x must be finite \(in m\), got nan$"):
-        rules.require_rule("x", math.nan, rules.Rule(unit="m"), error=ConfigError)
-    with pytest.raises(ParameterError, match=r"^n must be an integer, got 2\.5$"):
-        rules.require_rule("n", 2.5, rules.Rule(1.0, 10.0, integer=True))
+    assert rules.check_real("car.speed", 3, r) == 3.0
+    with pytest.raises(ParameterError, match=r"^car\.speed = 0 must be > 0 m/s \(speed\)$"):
+        rules.check_real("car.speed", 0, r)
+    with pytest.raises(ConfigError, match=r"^x = nan must be finite \(in m\)$"):
+        rules.check_real("x", math.nan, rules.Rule(unit="m"), error=ConfigError)
+    with pytest.raises(ParameterError, match=r"^n = 2\.5 must be an integer$"):
+        rules.check_real("n", 2.5, rules.Rule(1.0, 10.0, integer=True))
 
 
 # --------------------------------------------------------------------------

@@ -11,7 +11,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from ...errors import ConfigError
-from ..rules import Rule, require_rule
+from ..rules import Rule, check_real
 
 __all__ = ["DEFAULT_A", "DEFAULT_B", "Road", "sample_road"]
 
@@ -41,7 +41,7 @@ DELAY = rule("s")
 
 def real(owner: str, name: str, value: Any, r: Rule) -> float:
     """``value`` as a float if it obeys ``r``, else :class:`ConfigError` naming ``owner.name``."""
-    return require_rule(f"{owner}.{name}", value, r, error=ConfigError)
+    return check_real(f"{owner}.{name}", value, r, error=ConfigError)
 
 
 def integer(owner: str, name: str, value: Any, *, minimum: int, maximum: int | None = None) -> int:

@@ -23,6 +23,8 @@ from launch.substitutions import LaunchConfiguration, PathJoinSubstitution
 from launch_ros.actions import Node
 from launch_ros.substitutions import FindPackageShare
 
+from susp_ros.topics import RECORDED_TOPICS, TOPIC_CLOCK
+
 NODES = ("road_profile", "plant", "controller", "iso_metrics")
 
 
@@ -41,13 +43,11 @@ def generate_launch_description():
     own = {"controller": [{"law": LaunchConfiguration("law")}]}
     ns = LaunchConfiguration("namespace")
     # rclpy's time source subscribes to the absolute /clock: "clock" resolves in the node's namespace
-    clock = [("/clock", "clock")]
+    clock = [(TOPIC_CLOCK, TOPIC_CLOCK.lstrip("/"))]
     nodes = [Node(package="susp_ros", executable=n, name=n, namespace=ns, parameters=params + own.get(n, []),
                   output="screen", remappings=clock) for n in NODES]
-    recorded = ("/clock", "/road_input", "/vehicle_state", "/actuator_command", "/iso_metrics/progress",
-                "/episode_result")
     recorder = Node(package="susp_ros", executable="recorder", name="recorder", namespace=ns, output="screen",
-                    remappings=[(t, t[1:]) for t in recorded],
+                    remappings=[(t, t[1:]) for t in RECORDED_TOPICS],
                     parameters=[{"use_sim_time": True, "output_dir": LaunchConfiguration("bag_dir")}],
                     condition=IfCondition(LaunchConfiguration("record")))
     return LaunchDescription([

@@ -23,7 +23,9 @@ from typing import Any
 from .config import config_dir
 from .errors import GraphError, SuspError
 from .core.params import Design
-from .rosenv import CLOCK_TOPIC, NodeProcess, discovery_defaults, namespace_args, normalize_namespace, ros_env
+from .rosenv import NodeProcess, discovery_defaults, namespace_args, normalize_namespace, ros_env
+from .topics import (EPISODE_ACTION, RECORDED_TOPICS, TOPIC_CLOCK, TOPIC_COMMAND, TOPIC_RESULT, TOPIC_ROAD, TOPIC_STATE,
+                     reset_service_name)
 
 __all__ = ["Graph", "GRAPH_NODES", "design_params_file", "run_episodes_parallel"]
 
@@ -125,10 +127,9 @@ class Graph:
 
         if self.record_dir is not None:  # the recorder first, so every publisher finds it
             self.record_dir.mkdir(parents=True, exist_ok=True)
-            from .nodes.recorder import DEFAULT_TOPICS
             # the recorder's topics are absolute; in a namespaced graph they are remapped into the
             # namespace, and the bags keep the canonical names (/vehicle_state, ...)
-            remaps = [a for t in DEFAULT_TOPICS if self.namespace and t != CLOCK_TOPIC
+            remaps = [a for t in RECORDED_TOPICS if self.namespace and t != TOPIC_CLOCK
                       for a in ("-r", f"{t}:={self.namespace}{t}")]
             rec = [a for k, v in self.recorder_params().items()
                    for a in ("-p", f"{k}:={str(v).lower() if isinstance(v, bool) else v}")]
@@ -150,12 +151,10 @@ class Graph:
             rclpy.init()
             self._rclpy_owned = True
         self._node = rclpy.create_node(f"susp_client_{os.getpid()}_{id(self) % 100000}")
-        self._action = ActionClient(self._node, RunEpisode, self.name("run_episode"))
+        self._action = ActionClient(self._node, RunEpisode, self.name(EPISODE_ACTION))
         # up = the plant's action and every other node's reset service (the plant resets them at an
         # episode's start, bounded by its reset_timeout; start-up is bounded by ``timeout`` here)
         from susp_interfaces.srv import ResetEpisode
-
-        from .nodes.common import reset_service_name
 
         resets = {n: self._node.create_client(ResetEpisode, self.name(reset_service_name(n)))
                   for n in self.node_names if n != "plant"}
@@ -165,7 +164,7 @@ class Graph:
                 self._check_alive()
                 if time.monotonic() - t0 > timeout:
                     missing = ([] if self._action.server_is_ready()
-                               else [f"the plant's {self.name('run_episode')} action"]) + [
+                               else [f"the plant's {self.name(EPISODE_ACTION)} action"]) + [
                         self.name(reset_service_name(n)) for n, c in resets.items() if not c.service_is_ready()]
                     raise GraphError(f"{', '.join(missing)} did not appear within {timeout} s "
                                      f"(logs in {self.log_dir})")
@@ -197,8 +196,6 @@ class Graph:
 
     def _outside_readers(self) -> list[str]:
         """Nodes outside this graph (``ros2 topic echo``, a recorder started by hand) reading its topics."""
-        from .nodes.common import TOPIC_CLOCK, TOPIC_COMMAND, TOPIC_RESULT, TOPIC_ROAD, TOPIC_STATE
-
         ours = {*self.node_names, self._node.get_name()}
         return sorted({r.node_name for t in (TOPIC_STATE, TOPIC_CLOCK, TOPIC_ROAD, TOPIC_COMMAND, TOPIC_RESULT)
                        for r in self._node.get_subscriptions_info_by_topic(self.name(t))
@@ -208,7 +205,7 @@ class Graph:
         """Give the nodes ``grace`` s to discover readers that were there before them, if there are any.
 
         Before an episode the plant and road nodes wait until they matched every
-        reader they have discovered (``nodes.common.unmatched``); what no node can
+        reader they have discovered (:func:`susp_ros.dds.unmatched`); what no node can
         see from outside is whether they have discovered an older reader yet.  So
         only when this client sees such a reader does start-up wait (participants
         announce every 0.25 s with config/fastdds_discovery.xml); with none, it
@@ -229,8 +226,8 @@ class Graph:
         while time.monotonic() - t0 < max(timeout, 1.0):
             self._check_alive()
             ready = True
-            for topic, pub in ((self.name("vehicle_state"), "plant"), (self.name("road_input"), "road_profile"),
-                               (self.name("clock"), "plant"), (self.name("actuator_command"), "controller")):
+            for topic, pub in ((self.name(TOPIC_STATE), "plant"), (self.name(TOPIC_ROAD), "road_profile"),
+                               (self.name(TOPIC_CLOCK), "plant"), (self.name(TOPIC_COMMAND), "controller")):
                 if pub not in self.node_names:
                     continue
                 subs = self._node.get_subscriptions_info_by_topic(topic)

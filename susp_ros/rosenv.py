@@ -17,15 +17,15 @@ import time
 from collections.abc import Mapping, MutableMapping, Sequence
 from pathlib import Path
 
+from .topics import TOPIC_CLOCK
+
 __all__ = ["ros_env", "discovery_defaults", "discovery_profile", "pick_domain_id", "exe_path", "NodeProcess",
-           "PACKAGE", "normalize_namespace", "namespace_args", "CLOCK_TOPIC"]
+           "PACKAGE", "normalize_namespace", "namespace_args"]
 
 PACKAGE = "susp_ros"
 #: Fast DDS profile with faster participant announcements (config/fastdds_discovery.xml)
 DISCOVERY_PROFILE = "fastdds_discovery.xml"
 _PROFILE_VARS = ("FASTRTPS_DEFAULT_PROFILES_FILE", "FASTDDS_DEFAULT_PROFILES_FILE")
-#: the one absolute name of the graph: rclpy's TimeSource (use_sim_time) subscribes to it
-CLOCK_TOPIC = "/clock"
 
 
 def discovery_profile(env: Mapping[str, str] | None = None) -> Path | None:
@@ -80,7 +80,7 @@ def namespace_args(ns: str | None) -> list[str]:
     ns = normalize_namespace(ns)
     if not ns:
         return []
-    return ["-r", f"__ns:={ns}", "-r", f"{CLOCK_TOPIC}:={ns}{CLOCK_TOPIC}"]
+    return ["-r", f"__ns:={ns}", "-r", f"{TOPIC_CLOCK}:={ns}{TOPIC_CLOCK}"]
 
 
 _PICKED: list[int] = []

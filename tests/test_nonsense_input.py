@@ -229,7 +229,7 @@ SAME_WORDS = [
 
 @pytest.mark.parametrize("name, value", SAME_WORDS)
 def test_nodes_refuse_with_the_words_of_susp_eval(tmp_path, capsys, name, value):
-    from susp_ros.nodes.common import DESIGN_SPECS, LQR_SPECS, VEHICLE_SPECS
+    from susp_ros.nodes.schemas import DESIGN_SPECS, LQR_SPECS, VEHICLE_SPECS
     from susp_ros.nodes.road_profile import SPECS as ROAD_SPECS
 
     spec = {s.name: s for s in VEHICLE_SPECS + DESIGN_SPECS + LQR_SPECS + ROAD_SPECS}[name]

@@ -18,12 +18,14 @@ from typing import Any
 import numpy as np
 
 from ..errors import BagError
+from ..topics import TOPIC_STATE, absolute
 from .reader import BagReader
 
 __all__ = ["STATE_TOPIC", "SCALAR_SIGNALS", "CORNER_SIGNALS", "EpisodeStates", "load_states", "bag_metrics",
            "select_trial"]
 
-STATE_TOPIC = "/vehicle_state"
+#: the topic the states are read from (absolute, as bags store it)
+STATE_TOPIC = absolute(TOPIC_STATE)
 STATE_TYPE = "susp_interfaces/msg/VehicleState"
 
 #: OUTPUT_NAMES signal -> VehicleState scalar field

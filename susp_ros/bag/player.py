@@ -28,13 +28,14 @@ from typing import Any
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from ..dds import wait_matched, wait_subscribers
 from ..errors import BagError
+from ..topics import TOPIC_CLOCK
 from .reader import BagMessage, BagReader
 from .typesupport import import_message_type, playback_qos, qos_from_yaml
 
-__all__ = ["PlayOptions", "PlayReport", "Player", "CLOCK_TOPIC", "MATCH_SETTLE"]
+__all__ = ["PlayOptions", "PlayReport", "Player", "MATCH_SETTLE"]
 
-CLOCK_TOPIC = "/clock"
 _NS = 1_000_000_000
 _SLICE = 0.05  # longest sleep between checks for a stop request (s)
 _PREFETCH = 20000  # messages read ahead of the playback position
@@ -201,7 +202,7 @@ class Player:
         for name, info in self.reader.topics.items():
             if wanted and name not in wanted:
                 continue
-            if name == CLOCK_TOPIC and self.options.clock_hz > 0:
+            if name == TOPIC_CLOCK and self.options.clock_hz > 0:
                 rep.skipped[name] = "replaced by the player's own /clock (clock option)"
                 continue
             if info.encoding != "cdr":
@@ -220,7 +221,7 @@ class Player:
             from rosgraph_msgs.msg import Clock
 
             self._clock_pub = self.node.create_publisher(
-                Clock, CLOCK_TOPIC, QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                Clock, TOPIC_CLOCK, QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                                                reliability=ReliabilityPolicy.RELIABLE))
         if not self._pubs:
             reasons = "; ".join(f"{t}: {r}" for t, r in rep.skipped.items()) or "it has no messages"
@@ -243,54 +244,25 @@ class Player:
     # -- playback --------------------------------------------------------
     def wait_for_subscribers(self, stop: Callable[[], bool]) -> bool:
         """Wait until every publisher has ``wait_for_subscribers`` subscribers; False on timeout."""
-        n = self.options.wait_for_subscribers
-        end = time.monotonic() + self.options.wait_timeout
-        pubs = list(self._pubs.values())
-        while n and any(p.get_subscription_count() < n for p in pubs):
-            if stop() or time.monotonic() > end:
-                return False
-            time.sleep(0.01)
-        return True
+        return wait_subscribers(list(self._pubs.values()), self.options.wait_for_subscribers,
+                                self.options.wait_timeout, stop)
 
-    def unmatched(self) -> list[str]:
-        """Played topics with a subscriber in the ROS graph that has not matched the player's publisher yet."""
-        out = []
-        pubs = dict(self._pubs)
+    def _publishers(self) -> list[tuple[Any, str]]:
+        """``(publisher, topic)`` of every played topic, the player's own /clock included."""
+        pubs = [(pub, topic) for topic, pub in self._pubs.items()]
         if self._clock_pub is not None:
-            pubs[CLOCK_TOPIC] = self._clock_pub
-        for topic, pub in pubs.items():
-            try:
-                if pub.get_subscription_count() < self.node.count_subscribers(topic):
-                    out.append(topic)
-            except Exception:  # noqa: BLE001 - context shut down meanwhile
-                return []
-        return out
+            pubs.append((self._clock_pub, TOPIC_CLOCK))
+        return pubs
 
     def wait_matched(self, stop: Callable[[], bool]) -> list[str]:
-        """Wait (at most ``match_timeout`` s) until :meth:`unmatched` has been empty for :data:`MATCH_SETTLE` s.
+        """Wait (at most ``match_timeout`` s) until every subscriber the ROS graph shows has matched the player's
+        publishers, and the graph has shown so for :data:`MATCH_SETTLE` s (:func:`susp_ros.dds.wait_matched`).
 
         Returns:
             The topics still unmatched at the timeout (empty when all matched or stopped).
         """
-        timeout = self.options.match_timeout
-        if timeout <= 0:
-            return []
-        t0 = time.monotonic()
-        end = t0 + timeout
-        clear_since: float | None = None
-        while not stop():
-            now = time.monotonic()
-            late = self.unmatched()
-            if late:
-                clear_since = None
-            elif clear_since is None:
-                clear_since = now
-            if clear_since is not None and now - clear_since >= min(MATCH_SETTLE, timeout):
-                return []
-            if now >= end:
-                return late
-            time.sleep(0.01)
-        return []
+        return wait_matched(self.node, self._publishers(), self.options.match_timeout, settle=MATCH_SETTLE,
+                            stop=stop)
 
     def _messages(self) -> Iterator[BagMessage]:
         r = self.reader

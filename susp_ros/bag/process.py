@@ -23,6 +23,7 @@ from typing import Any
 
 from ..errors import BagError
 from ..rosenv import NodeProcess
+from ..topics import RECORDED_TOPICS
 
 __all__ = ["recorder_args", "start_recorder", "wait_for_recorder", "wait_for_bag", "RECORDER_NODE"]
 
@@ -77,7 +78,7 @@ def start_recorder(output_dir: str | os.PathLike[str] | None = "bags", *, env: M
     log_path = Path(log) if log is not None else None
     if log_path is not None:
         log_path.parent.mkdir(parents=True, exist_ok=True)
-    return NodeProcess("recorder", recorder_args(output_dir, **settings), env=env, log=log_path)
+    return NodeProcess(RECORDER_NODE, recorder_args(output_dir, **settings), env=env, log=log_path)
 
 
 def wait_for_recorder(node: Any, topics: Sequence[str] | None = None, *, name: str = RECORDER_NODE,
@@ -97,9 +98,7 @@ def wait_for_recorder(node: Any, topics: Sequence[str] | None = None, *, name: s
     Returns:
         True when subscribed, False on timeout.
     """
-    from ..nodes.recorder import DEFAULT_TOPICS
-
-    wanted = list(topics or DEFAULT_TOPICS)
+    wanted = list(topics or RECORDED_TOPICS)
     end = time.monotonic() + timeout
     while time.monotonic() < end:
         if all(any(i.node_name == name for i in node.get_subscriptions_info_by_topic(t)) for t in wanted):

@@ -103,7 +103,8 @@ def optimize(method: str, mode: str, seed: int, budget: int | None = None, *, ba
     from ..core.rules import require
     from ..errors import GraphError
     from ..graph import Graph
-    from ..nodes.common import TOPIC_OPT_PROGRESS, progress_qos
+    from ..nodes.qos import progress_qos
+    from ..topics import TOPIC_OPT_PROGRESS
     from ..optim import SearchSpace, read_trial_log
     from ..optim.runner import DEFAULT_BUDGET, DEFAULT_POP_SIZE, min_budget
     from ..rosenv import NodeProcess

@@ -24,7 +24,7 @@ from typing import Any
 
 from rclpy.executors import MultiThreadedExecutor
 
-from .common import run_node
+from .runner import run_node
 
 NODE = "graph_container"
 #: the composed nodes, in start order (the plant last, so its resets find the others' services)
@@ -41,7 +41,7 @@ def _classes() -> dict[str, tuple[type, list]]:
 
 
 class _Composed:
-    """The composed nodes as one unit for :func:`~susp_ros.nodes.common.run_node`."""
+    """The composed nodes as one unit for :func:`~susp_ros.nodes.runner.run_node`."""
 
     def __init__(self) -> None:
         self.nodes: list[Any] = []

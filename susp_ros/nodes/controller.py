@@ -36,20 +36,13 @@ from ..core import lqr as lqr_mod
 from ..core.control import LAW_PARAMS, LAWS, make_law
 from ..errors import SuspError
 from ..core.model import build_model
-from .common import (
-    FLUSH_SPEC,
-    LQR_SPECS,
-    TOPIC_COMMAND,
-    TOPIC_STATE,
-    Lane,
-    ParamSpec,
-    SuspNode,
-    flush,
-    lockstep_qos,
-    reset_service_name,
-    run_node,
-    wait_matched,
-)
+from ..dds import flush, wait_matched
+from ..topics import TOPIC_COMMAND, TOPIC_STATE, reset_service_name
+from .base import SuspNode
+from .lane import Lane
+from .params import FLUSH_SPEC, ParamSpec, qos_depth_spec
+from .runner import run_node
+from .schemas import LQR_SPECS
 from .convert import design_from_msg, vehicle_from_msg
 
 NODE = "controller"
@@ -62,7 +55,7 @@ SPECS: list[ParamSpec] = LQR_SPECS + LAW_SPECS + [
     ParamSpec("rate", 1000.0, "rate at which the force is recomputed [Hz]; must divide the plant rate", 1.0,
               100000.0, positive=True),
     ParamSpec("force_limit", 0.0, "actuator force limit per corner [N]; 0 = unlimited", 0.0, 1e7),
-    ParamSpec("qos_depth", 10000, "history depth of the lockstep topics [-]", 10, 1000000, read_only=True),
+    qos_depth_spec("the lockstep topics"),
     FLUSH_SPEC,
 ]
 
@@ -72,10 +65,9 @@ class ControllerNode(SuspNode):
 
     def __init__(self) -> None:
         super().__init__(NODE, SPECS)
-        depth = int(self.get_parameter("qos_depth").value)
         self.lane = Lane(self)
-        self._pub = self.create_publisher(ActuatorCommand, TOPIC_COMMAND, lockstep_qos(depth))
-        self.lane.subscribe(VehicleState, TOPIC_STATE, self.state_callback, lockstep_qos(depth))
+        self._pub = self.create_publisher(ActuatorCommand, TOPIC_COMMAND, self.lockstep_qos())
+        self.lane.subscribe(VehicleState, TOPIC_STATE, self.state_callback, self.lockstep_qos())
         self.create_service(ResetEpisode, reset_service_name(NODE), self.reset_callback)
         self._law: Any = None
         self._episode: int | None = None

@@ -19,7 +19,10 @@ from ..config import road_from_flat
 from ..errors import SuspError
 from ..core.evaluate import EpisodeConfig, evaluate
 from ..core.params import DESIGN_NAMES
-from .common import LQR_SPECS, VEHICLE_SPECS, ParamSpec, SuspNode, core_spec, run_node
+from .base import SuspNode
+from .params import ParamSpec, core_spec
+from .runner import run_node
+from .schemas import LQR_SPECS, VEHICLE_SPECS
 from .convert import result_to_msg
 from .road_profile import SPECS as ROAD_SPECS
 

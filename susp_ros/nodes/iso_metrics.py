@@ -22,22 +22,13 @@ from ..core.evaluate import BatchResult
 from ..core.iso2631 import comfort_label
 from ..core.metrics import NEEDED_OUTPUTS, EpisodeAccumulator, Limits
 from ..core.model import build_model, output_matrices
-from .common import (
-    FLUSH_SPEC,
-    TOPIC_PROGRESS,
-    TOPIC_RESULT,
-    TOPIC_STATE,
-    Lane,
-    ParamSpec,
-    SuspNode,
-    flush,
-    lockstep_qos,
-    reset_service_name,
-    result_qos,
-    run_node,
-    small_qos,
-    wait_matched,
-)
+from ..dds import flush, wait_matched
+from ..topics import TOPIC_PROGRESS, TOPIC_RESULT, TOPIC_STATE, reset_service_name
+from .base import SuspNode
+from .lane import Lane
+from .params import FLUSH_SPEC, ParamSpec, qos_depth_spec
+from .qos import result_qos, small_qos
+from .runner import run_node
 from .convert import design_from_msg, result_to_msg, stamp, vehicle_from_msg
 
 NODE = "iso_metrics"
@@ -45,7 +36,7 @@ SPECS: list[ParamSpec] = [
     ParamSpec("alpha", 10000.0, "penalty factor alpha of eq. 17 [m/s^2 per unit of g]", 0.0, 1e9),
     ParamSpec("progress_period", 0.1, "sim time between progress messages [s]", 0.001, 100.0, positive=True),
     ParamSpec("block", 100, "samples accumulated per core update [-]", 1, 100000),
-    ParamSpec("qos_depth", 10000, "history depth of /vehicle_state [-]", 10, 1000000, read_only=True),
+    qos_depth_spec("/vehicle_state"),
     FLUSH_SPEC,
 ]
 
@@ -55,9 +46,8 @@ class IsoMetricsNode(SuspNode):
 
     def __init__(self) -> None:
         super().__init__(NODE, SPECS)
-        depth = int(self.get_parameter("qos_depth").value)
         self.lane = Lane(self)
-        self.lane.subscribe(VehicleState, TOPIC_STATE, self.state_callback, lockstep_qos(depth))
+        self.lane.subscribe(VehicleState, TOPIC_STATE, self.state_callback, self.lockstep_qos())
         self._pub_progress = self.create_publisher(EpisodeProgress, TOPIC_PROGRESS, small_qos())
         self._pub_result = self.create_publisher(EpisodeResult, TOPIC_RESULT, result_qos())
         self.create_service(ResetEpisode, reset_service_name(NODE), self.reset_callback)

@@ -59,13 +59,17 @@ from ..errors import ConfigError, SuspError
 from ..core.params import DESIGN_BOUNDS, DESIGN_NAMES
 from ..optim import EvaluationError, ProgressInfo, SearchSpace, TrialLog, run
 from ..optim.runner import METHODS
-from .common import (EPISODE_ACTION, TOPIC_OPT_PROGRESS, ParamSpec, SuspNode, normalize_namespace, progress_qos,
-                     result_qos, run_node, wait_matched)
+from ..dds import wait_matched, wait_subscribers
+from ..rosenv import normalize_namespace
+from ..topics import EPISODE_ACTION, TOPIC_OPT_BEST, TOPIC_OPT_PROGRESS
+from .base import SuspNode
+from .params import ParamSpec
+from .qos import progress_qos, result_qos
+from .runner import run_node
 from .convert import result_from_msg, result_to_msg
 
 NODE = "optimizer"
 ACCEPT_TIMEOUT = 3.0  # s: a goal not accepted by then is sent again
-TOPIC_BEST = "optimizer/best"
 SPECS: list[ParamSpec] = [
     ParamSpec("method", "ga", "search method", choices=METHODS),
     ParamSpec("mode", "passive", "suspension evaluated: passive or active (LQR)", choices=("passive", "active")),
@@ -120,7 +124,7 @@ class OptimizerNode(SuspNode):
         super().__init__(NODE, SPECS)
         self._cb = ReentrantCallbackGroup()
         self._pub_progress = self.create_publisher(OptimizerProgress, TOPIC_OPT_PROGRESS, progress_qos())
-        self._pub_best = self.create_publisher(EpisodeResult, TOPIC_BEST, result_qos())
+        self._pub_best = self.create_publisher(EpisodeResult, TOPIC_OPT_BEST, result_qos())
         p = self.snapshot()
         self._p = p
         law = str(p["controller"]) if p["mode"] == "active" else None
@@ -203,10 +207,7 @@ class OptimizerNode(SuspNode):
 
     def _wait_progress_subscribers(self, timeout: float = 10.0) -> None:
         """Wait until ``progress_subscribers`` subscribers (e.g. the susp CLI) are matched, then any known one."""
-        want = int(self._p["progress_subscribers"])
-        t0 = time.monotonic()
-        while self._pub_progress.get_subscription_count() < want and time.monotonic() - t0 < timeout:
-            time.sleep(0.02)
+        wait_subscribers([self._pub_progress], int(self._p["progress_subscribers"]), timeout)
         wait_matched(self, [(self._pub_progress, TOPIC_OPT_PROGRESS)], timeout=2.0)
 
     def _eval_client(self, name: str) -> ActionClient:
@@ -533,7 +534,7 @@ def _spin_until_done(node: OptimizerNode) -> int:
         ex.spin_once(timeout_sec=0.1)
         if node.done.is_set() and node.get_parameter("exit_when_done").value:
             # let late subscribers of the (transient-local) progress and best topics match
-            wait_matched(node, [(node._pub_progress, TOPIC_OPT_PROGRESS), (node._pub_best, TOPIC_BEST)],
+            wait_matched(node, [(node._pub_progress, TOPIC_OPT_PROGRESS), (node._pub_best, TOPIC_OPT_BEST)],
                          timeout=2.0)
             ex.spin_once(timeout_sec=0.2)
             break

@@ -39,28 +39,22 @@ from susp_interfaces.srv import ResetEpisode
 from ..core.discretize import discretize_model
 from ..core.model import OUT, build_model, output_matrices
 from ..core.simulate import Stepper
-from .common import (
-    DESIGN_SPECS,
+from ..dds import POLL, MatchWait, flush
+from ..topics import (
     EPISODE_ACTION,
-    FLUSH_SPEC,
     TOPIC_CLOCK,
     TOPIC_COMMAND,
     TOPIC_RESULT,
     TOPIC_ROAD,
     TOPIC_STATE,
-    VEHICLE_SPECS,
-    Lane,
-    ParamSpec,
-    SuspNode,
-    clock_qos,
-    core_spec,
-    flush,
-    lockstep_qos,
     reset_service_name,
-    result_qos,
-    run_node,
-    unmatched,
 )
+from .base import SuspNode
+from .lane import Lane
+from .params import FLUSH_SPEC, ParamSpec, core_spec
+from .qos import clock_qos, lockstep_qos, result_qos
+from .runner import run_node
+from .schemas import DESIGN_SPECS, VEHICLE_SPECS
 from .convert import design_to_msg, failed_result, fill_state, stamp, vehicle_to_msg
 
 NODE = "plant"
@@ -192,10 +186,9 @@ class PlantNode(SuspNode):
             goal_handle.abort()
             return result
         # a subscriber that joined just before the episode (recorder, topic echo) gets every sample
-        t0 = time.monotonic()
-        while unmatched(self, [(self._pub_state, TOPIC_STATE), (self._pub_clock, TOPIC_CLOCK)]) \
-                and time.monotonic() - t0 < 3.0:
-            await self._sleep(0.01)
+        matching = MatchWait(self, [(self._pub_state, TOPIC_STATE), (self._pub_clock, TOPIC_CLOCK)], 3.0)
+        while matching.pending():
+            await self._sleep(POLL)
         ep.started = True
         ep.last_progress = ep.wall0 = time.monotonic()
         if bool(p["realtime"]):

@@ -28,17 +28,17 @@ import threading
 from collections.abc import Sequence
 from typing import Any
 
-import rclpy
 from rcl_interfaces.msg import ParameterDescriptor, ParameterType
-from rclpy.exceptions import ParameterException, ParameterUninitializedException
+from rclpy.exceptions import ParameterUninitializedException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from rclpy.utilities import remove_ros_args
 
 from ..bag.player import Player, PlayOptions, PlayReport
-from ..errors import ConfigError, SuspError
-from ..rosenv import discovery_defaults
-from .common import ParamSpec, SuspNode, check_params_files
+from ..errors import ConfigError
+from .base import SuspNode
+from .params import ParamSpec
+from .runner import run_node
 
 __all__ = ["PlayerNode", "main", "run_player", "SPECS"]
 
@@ -142,46 +142,27 @@ class _BackgroundSpin:
 
 def run_player(bag: str | None = None, options: PlayOptions | None = None,
                args: Sequence[str] | None = None, prog: str = NODE_NAME) -> int:
-    """Init rclpy, play ``bag`` (or the ``bag`` parameter), shut down; the exit code.
+    """Init rclpy, play ``bag`` (or the ``bag`` parameter), shut down; the exit code (:func:`run_node`).
 
     Returns 0 when the bag was played or playback was interrupted by
     SIGINT / SIGTERM; 2 (with one line ``<prog>: error: ...`` on stderr) for a
     bad bag or parameter.
     """
-    import os
-
-    argv = list(sys.argv if args is None else args)
-    try:
-        # ``topics`` is declared apart (a string array without a default); it may be overridden too
-        check_params_files(argv, [*SPECS, TOPICS_SPEC], NODE_NAME)
-    except SuspError as exc:
-        print(f"{prog}: error: {exc}", file=sys.stderr)
-        return 2
-    discovery_defaults(os.environ)
     # the bag is read in a thread: hand the GIL over every 0.5 ms (default 5 ms), so that
     # parsing the next chunk delays a due message by well under a millisecond
     sys.setswitchinterval(0.0005)
-    rclpy.init(args=argv)
-    node: PlayerNode | None = None
-    spin: _BackgroundSpin | None = None
+    # ``topics`` is declared apart (a string array without a default); it may be overridden too
+    return run_node(lambda: PlayerNode(bag=bag, options=options), [*SPECS, TOPICS_SPEC], NODE_NAME, args,
+                    spin=_play, prog=prog)
+
+
+def _play(node: PlayerNode) -> int:
+    """Play in this thread while parameter and graph requests are served in another."""
+    spin = _BackgroundSpin(node)
     try:
-        node = PlayerNode(bag=bag, options=options)
-        spin = _BackgroundSpin(node)
         node.run()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except (SuspError, ParameterException) as exc:
-        print(f"{prog}: error: {exc}", file=sys.stderr)
-        return 2
     finally:
-        if spin is not None:
-            spin.stop()
-        if node is not None:
-            try:
-                node.destroy_node()
-            except Exception:  # noqa: BLE001 - already shutting down
-                pass
-        rclpy.try_shutdown()
+        spin.stop()
     return 0
 
 

@@ -19,7 +19,7 @@ Lost messages are reported as warnings: a gap in the ``step`` sequence of an
 episode's lockstep topic (``/road_input``, ``/vehicle_state``,
 ``/actuator_command``), and every sample DDS reports lost on any topic (the
 subscriptions' ``message_lost`` event).  The episode topics are published with
-deep keep-last histories (nodes/common.py) and the graph's nodes wait at an
+deep keep-last histories (nodes/qos.py) and the graph's nodes wait at an
 episode's end until the recorder acknowledged their messages, so under load
 the recorder falls behind but loses nothing.
 
@@ -60,25 +60,21 @@ from ..bag.trial import trial_from_result
 from ..bag.typesupport import StampReader, StepReader, import_message_type, qos_to_yaml, stamp_reader, step_reader
 from ..bag.writer import COMPRESSIONS, DEFAULT_CHUNK_SIZE
 from ..errors import BagError, ConfigError
-from .common import ParamSpec, SuspNode, run_node
+from ..topics import RECORDED_TOPICS, TOPIC_CLOCK, TOPIC_RESULT, TOPIC_TYPES, absolute
+from .base import SuspNode
+from .lane import take_queued
+from .params import ParamSpec
+from .qos import lockstep_qos, result_qos
+from .runner import run_node
 
 __all__ = ["RecorderNode", "main", "DEFAULT_TOPICS", "KNOWN_TYPES", "SPECS", "subscription_qos"]
 
 NODE_NAME = "recorder"
-RESULT_TOPIC = "/episode_result"
-
+RESULT_TOPIC = absolute(TOPIC_RESULT)
+CLOCK_TOPIC = absolute(TOPIC_CLOCK)
 #: every topic of an episode, with its type
-KNOWN_TYPES: dict[str, str] = {
-    "/clock": "rosgraph_msgs/msg/Clock",
-    "/road_input": "susp_interfaces/msg/RoadInput",
-    "/vehicle_state": "susp_interfaces/msg/VehicleState",
-    "/actuator_command": "susp_interfaces/msg/ActuatorCommand",
-    "/iso_metrics/progress": "susp_interfaces/msg/EpisodeProgress",
-    RESULT_TOPIC: "susp_interfaces/msg/EpisodeResult",
-    "/optimizer/progress": "susp_interfaces/msg/OptimizerProgress",
-}
-DEFAULT_TOPICS: list[str] = ["/clock", "/road_input", "/vehicle_state", "/actuator_command",
-                             "/iso_metrics/progress", RESULT_TOPIC]
+KNOWN_TYPES: dict[str, str] = TOPIC_TYPES
+DEFAULT_TOPICS: list[str] = list(RECORDED_TOPICS)
 #: reader history depth per topic (samples buffered while the recorder catches up)
 READER_DEPTH = 10000
 #: messages taken from one subscription per callback before the executor serves the others
@@ -112,11 +108,9 @@ def subscription_qos(topic: str, offered: Sequence[QoSProfile] = ()) -> QoSProfi
     a while catches up instead of losing samples.
     """
     if topic == RESULT_TOPIC:
-        return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE,
-                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        return result_qos(100)
     if topic in KNOWN_TYPES or not offered:
-        return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=READER_DEPTH,
-                          reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
+        return lockstep_qos(READER_DEPTH)
     reliable = all(q.reliability == ReliabilityPolicy.RELIABLE for q in offered)
     latched = all(q.durability == DurabilityPolicy.TRANSIENT_LOCAL for q in offered)
     return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=READER_DEPTH,
@@ -188,7 +182,7 @@ class RecorderNode(SuspNode):
             raise ConfigError("parameter 'topics' is empty: nothing to record")
         self._topics: dict[str, _Topic] = {}
         self._wanted: set[str] = set()
-        self._subs: list[tuple[Any, type, str]] = []  # (subscription, message class, topic)
+        self._subs: list[tuple[Any, str]] = []  # (subscription, topic)
         self._last_stamp = 0
         self.received = 0
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
@@ -209,7 +203,7 @@ class RecorderNode(SuspNode):
     def _make_sink(self, p: dict[str, Any], names: list[str]) -> EpisodeBags | SingleBag:
         log = self.get_logger().info
         if p["per_episode"]:
-            others = [n for n in names if n != RESULT_TOPIC and n in KNOWN_TYPES and n != "/clock"]
+            others = [n for n in names if n != RESULT_TOPIC and n in KNOWN_TYPES and n != CLOCK_TOPIC]
             return EpisodeBags(p["output_dir"], self._channel_spec, chunk_size=p["chunk_size"],
                                compression=p["compression"], close_delay=p["close_delay"],
                                idle_close=p["idle_close"], results_open_bags=not others, notify=log)
@@ -229,7 +223,7 @@ class RecorderNode(SuspNode):
 
         def callback(data: bytes, topic: str = topic) -> None:
             self._message_callback(topic, data)
-            self._drain(holder[0], cls, topic)
+            self._drain(holder[0], topic)
 
         def lost_callback(info: QoSMessageLostInfo, topic: str = topic) -> None:
             self._lost(topic, int(info.total_count_change), "reported lost by DDS")
@@ -242,7 +236,7 @@ class RecorderNode(SuspNode):
             self.get_logger().warning(f"{topic}: cannot watch for lost messages ({exc}); step gaps still warn")
             sub = self.create_subscription(cls, topic, callback, subscription_qos(topic, offered), raw=True)
         holder.append(sub)
-        self._subs.append((sub, cls, topic))
+        self._subs.append((sub, topic))
 
     def _lost(self, topic: str, n: int, how: str) -> None:
         if n <= 0:
@@ -252,23 +246,14 @@ class RecorderNode(SuspNode):
         self.warn_throttled(f"lost {topic}", f"{topic}: {n} message(s) {how}; {t.lost} lost on this topic so "
                             "far: its bag is incomplete", period=1.0)
 
-    def _drain(self, sub: Any, cls: type, topic: str, limit: int = DRAIN_MAX) -> int:
+    def _drain(self, sub: Any, topic: str, limit: int = DRAIN_MAX) -> int:
         """Take the messages already queued on ``sub`` (up to ``limit``) in this callback; how many.
 
         rclpy's executor takes one message per wake-up and rebuilds its wait
         set each time, which caps a Python subscriber near 5000 messages/s;
         draining the queue here records 80000+ messages/s (bench/bench_recorder.py).
         """
-        for n in range(limit):
-            try:
-                with sub.handle:
-                    taken = sub.handle.take_message(cls, True)
-            except Exception:  # noqa: BLE001 - subscription destroyed at shutdown
-                return n
-            if taken is None:
-                return n
-            self._message_callback(topic, taken[0])
-        return limit
+        return take_queued(sub, lambda data: self._message_callback(topic, data), limit=limit, quiet=True)
 
     def drain_all(self, timeout: float = 5.0) -> int:
         """Record every message queued on any subscription (at most ``timeout`` wall seconds); how many.
@@ -280,7 +265,7 @@ class RecorderNode(SuspNode):
         end = time.monotonic() + timeout
         total = 0
         while True:
-            n = sum(self._drain(sub, cls, topic) for sub, cls, topic in self._subs)
+            n = sum(self._drain(sub, topic) for sub, topic in self._subs)
             total += n
             if n == 0 or time.monotonic() > end:
                 return total

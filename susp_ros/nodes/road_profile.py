@@ -20,19 +20,12 @@ from susp_interfaces.srv import ResetEpisode
 from ..config import road_from_flat
 from ..core import road as road_mod
 from ..errors import SuspError
-from .common import (
-    FLUSH_SPEC,
-    TOPIC_CLOCK,
-    TOPIC_ROAD,
-    ParamSpec,
-    SuspNode,
-    flush,
-    lockstep_qos,
-    reset_service_name,
-    run_node,
-    small_qos,
-    wait_matched,
-)
+from ..dds import flush, wait_matched
+from ..topics import TOPIC_CLOCK, TOPIC_ROAD, reset_service_name
+from .base import SuspNode
+from .params import FLUSH_SPEC, ParamSpec
+from .qos import lockstep_qos, small_qos
+from .runner import run_node
 from .convert import stamp, stamp_to_sec
 
 NODE = "road_profile"

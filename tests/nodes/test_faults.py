@@ -41,7 +41,7 @@ def _wait_services(names: list[str], timeout: float = 60.0) -> None:
     import rclpy
     from susp_interfaces.srv import ResetEpisode
 
-    from susp_ros.nodes.common import reset_service_name
+    from susp_ros.topics import reset_service_name
 
     if not rclpy.ok():
         rclpy.init()
@@ -109,7 +109,8 @@ def test_non_finite_command_is_dropped_and_never_integrated(tmp_path):
     from susp_interfaces.srv import ResetEpisode
 
     from susp_ros.graph import Graph
-    from susp_ros.nodes.common import TOPIC_COMMAND, TOPIC_STATE, lockstep_qos, reset_service_name
+    from susp_ros.nodes.qos import lockstep_qos
+    from susp_ros.topics import TOPIC_COMMAND, TOPIC_STATE, reset_service_name
 
     with Graph(log_dir=tmp_path, nodes=("road_profile", "plant", "iso_metrics")) as g:
         node = rclpy.create_node("fake_controller")

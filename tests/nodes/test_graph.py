@@ -54,7 +54,8 @@ def test_external_subscriber_sees_every_state_in_order(graph):
     from rclpy.executors import SingleThreadedExecutor
     from susp_interfaces.msg import VehicleState
 
-    from susp_ros.nodes.common import TOPIC_STATE, lockstep_qos
+    from susp_ros.nodes.qos import lockstep_qos
+    from susp_ros.topics import TOPIC_STATE
 
     graph.set_design(PAPER_DESIGNS["paper-ga-passive"], "passive")
     seen: list[tuple[int, int, int]] = []

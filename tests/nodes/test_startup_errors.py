@@ -11,7 +11,7 @@ import sys
 
 import pytest
 
-from susp_ros.nodes.common import ParamSpec, _param_overrides, check_params_files
+from susp_ros.nodes.params import ParamSpec, _param_overrides, check_params_files
 from susp_ros.rosenv import exe_path, ros_env
 
 #: every node executable and the module holding its parameter schema
@@ -98,3 +98,4 @@ def test_optimizer_without_backend_names_what_is_missing(backend, extra, missing
     errors = [ln for ln in _lines(out) if "ERROR" in ln or "error" in ln.lower()]
     assert len(errors) == 1, out
     assert "not available within 1 s" in errors[0] and all(m in errors[0] for m in missing), errors[0]
+

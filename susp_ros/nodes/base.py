@@ -1,0 +1,78 @@
+""":class:`SuspNode`: the base of every susp_ros node (declared, validated parameters; episode snapshots).
+
+Accepted parameter changes are stored by ROS and *latched* by the node at the
+start of the next episode (:meth:`SuspNode.snapshot`), never in the middle of one.
+"""
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from typing import Any
+
+import rclpy
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.node import Node
+from rclpy.qos import QoSProfile
+
+from ..core.params import Design, Vehicle
+from ..errors import ConfigError
+from .lane import Lane
+from .params import ParamSpec
+from .qos import lockstep_qos
+
+__all__ = ["SuspNode"]
+
+
+class SuspNode(Node):
+    """Node with declared, validated parameters and episode-latched snapshots."""
+
+    def __init__(self, name: str, specs: Sequence[ParamSpec], **kw: Any) -> None:
+        super().__init__(name, **kw)
+        self._specs = {s.name: s for s in specs}
+        for s in specs:
+            self.declare_parameter(s.name, s.default, s.descriptor())
+        bad = [r for s in specs if (r := s.check(self.get_parameter(s.name).value))]
+        if bad:
+            raise ConfigError(f"node {name}: {bad[0]}")
+        self.add_on_set_parameters_callback(self._on_set)
+        self._warned: dict[str, float] = {}
+        self.lane: Lane | None = None
+
+    def destroy_node(self) -> None:
+        if self.lane is not None:
+            self.lane.destroy()
+            self.lane = None
+        super().destroy_node()
+
+    def _on_set(self, params: list[rclpy.parameter.Parameter]) -> SetParametersResult:
+        for p in params:
+            spec = self._specs.get(p.name)
+            if spec is None:
+                continue
+            reason = spec.check(p.value)
+            if reason:
+                return SetParametersResult(successful=False, reason=reason)
+        return SetParametersResult(successful=True)
+
+    def lockstep_qos(self) -> QoSProfile:
+        """QoS of the lockstep topics with this node's read-only ``qos_depth`` (:func:`~susp_ros.nodes.params.qos_depth_spec`)."""
+        return lockstep_qos(int(self.get_parameter("qos_depth").value))
+
+    def snapshot(self, prefix: str = "") -> dict[str, Any]:
+        """Current values of every declared parameter starting with ``prefix``."""
+        return {n: self.get_parameter(n).value for n in self._specs if n.startswith(prefix)}
+
+    def vehicle(self) -> Vehicle:
+        """The vehicle parameters as declared now."""
+        return Vehicle(**{k[len("vehicle."):]: v for k, v in self.snapshot("vehicle.").items()})
+
+    def design(self) -> Design:
+        """The design parameters as declared now."""
+        return Design(**{k[len("design."):]: v for k, v in self.snapshot("design.").items()})
+
+    def warn_throttled(self, key: str, text: str, period: float = 2.0) -> None:
+        """Log a warning at most once per ``period`` wall seconds per key."""
+        now = time.monotonic()
+        if now - self._warned.get(key, -1e9) >= period:
+            self._warned[key] = now
+            self.get_logger().warning(text)

@@ -1,0 +1,107 @@
+"""``run_node``: the ``main()`` of every susp_ros node: start-up checks, spin, clean shutdown."""
+from __future__ import annotations
+
+import os
+import signal
+import sys
+import threading
+from collections.abc import Callable, Iterable, Sequence
+from typing import Any
+
+import rclpy
+from rclpy.exceptions import ParameterException
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+
+from ..errors import SuspError
+from ..rosenv import discovery_defaults
+from .params import ParamSpec, check_params_files
+
+__all__ = ["run_node"]
+
+
+def run_node(factory: Callable[[], Node], specs: Iterable[ParamSpec], node_name: str,
+             args: Sequence[str] | None = None, executor_factory: Callable[[], Any] | None = None,
+             spin: Callable[[Any], int] | None = None, prog: str | None = None) -> int:
+    """Standard main(): validate params files, init, spin, clean shutdown (exit 0 on SIGINT/SIGTERM).
+
+    ``spin(node) -> exit code`` replaces the default ``rclpy.spin`` for nodes that end by themselves.
+    A start-up error is one line ``<prog>: error: ...`` on stderr (``prog`` defaults to ``node_name``)
+    and exit code 2.
+    """
+    prog = prog or node_name
+    argv = list(sys.argv if args is None else args)
+    try:
+        check_params_files(argv, list(specs), node_name)
+    except SuspError as exc:
+        print(f"{prog}: error: {exc}", file=sys.stderr)
+        return 2
+    discovery_defaults(os.environ)
+    stop = _StopSignals()
+    rclpy.init(args=argv)  # rclpy's handlers chain to the ones _StopSignals installed
+    node = None
+    code = 0
+    try:
+        node = factory()
+        if spin is not None:
+            code = spin(node)
+        elif executor_factory is None:
+            rclpy.spin(node)
+        else:
+            ex = executor_factory()
+            ex.add_node(node)
+            ex.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except SuspError as exc:
+        print(f"{prog}: error: {exc}", file=sys.stderr)
+        return 2
+    except ParameterException as exc:  # an override rclpy rejects that check_params_files let through
+        print(f"{prog}: error: bad parameter: {exc}", file=sys.stderr)
+        return 2
+    except Exception:
+        # SIGINT shuts the context down from the signal handler; an executor that was between its
+        # ok() check and building its wait set then fails with RCLError ("failed to initialize wait
+        # set: the given context is not valid"), and a KeyboardInterrupt raised inside a callback
+        # that rclpy's C++ calls (a /clock time-jump callback) comes out as pybind11's "Unable to
+        # convert call argument" error before the context is shut down: that is the shutdown too
+        if rclpy.ok() and not stop.received:
+            raise
+    finally:
+        if node is not None:
+            try:
+                node.destroy_node()
+            except Exception:  # noqa: BLE001 - already shutting down
+                pass
+        rclpy.try_shutdown()
+        stop.restore()
+    return code
+
+
+class _StopSignals:
+    """Remember that SIGINT / SIGTERM arrived (then raise KeyboardInterrupt, as Python's default does).
+
+    rclpy's signal handler shuts the context down from a separate thread and then calls the handler
+    that was installed before ``rclpy.init``: this one, so the main thread knows a stop was asked for
+    even before the context is invalid.
+    """
+
+    def __init__(self) -> None:
+        self.received = False
+        self._old: dict[int, Any] = {}
+        if threading.current_thread() is not threading.main_thread():
+            return  # signal handlers can only be set in the main thread (in-process tests)
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            self._old[sig] = signal.signal(sig, self._handle)
+
+    def _handle(self, signum: int, frame: Any) -> None:
+        first = not self.received
+        self.received = True
+        if first:
+            raise KeyboardInterrupt
+
+    def restore(self) -> None:
+        for sig, old in self._old.items():
+            signal.signal(sig, old)
+        self._old.clear()
+

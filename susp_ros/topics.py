@@ -1,0 +1,59 @@
+"""The names of the graph's topics, action and services, and the types of its topics: the one place.
+
+No ROS import here: the nodes, the bag package, :mod:`susp_ros.graph`, the
+commands and ``launch/sim.launch.py`` all read these names.
+
+Names are relative: they resolve in the node's namespace, so that a graph
+started with ``--ros-args -r __ns:=/g0`` has /g0/plant, /g0/vehicle_state,
+/g0/run_episode and several graphs run side by side in one domain.  /clock is
+the exception: rclpy's TimeSource (use_sim_time) subscribes to the absolute
+"/clock", so a namespaced graph remaps it for every node
+(``-r /clock:=/g0/clock``, :func:`susp_ros.rosenv.namespace_args`).  Bags and
+the recorder use the absolute names (:func:`absolute`), which a namespaced
+graph remaps into its namespace.
+"""
+from __future__ import annotations
+
+__all__ = [
+    "TOPIC_CLOCK", "TOPIC_ROAD", "TOPIC_STATE", "TOPIC_COMMAND", "TOPIC_PROGRESS", "TOPIC_RESULT",
+    "TOPIC_OPT_PROGRESS", "TOPIC_OPT_BEST", "EPISODE_ACTION", "reset_service_name", "absolute", "TOPIC_TYPES",
+    "RECORDED_TOPICS",
+]
+
+#: the one absolute name of the graph: rclpy's TimeSource (use_sim_time) subscribes to it
+TOPIC_CLOCK = "/clock"
+TOPIC_ROAD = "road_input"
+TOPIC_STATE = "vehicle_state"
+TOPIC_COMMAND = "actuator_command"
+TOPIC_PROGRESS = "iso_metrics/progress"
+TOPIC_RESULT = "episode_result"
+TOPIC_OPT_PROGRESS = "optimizer/progress"
+TOPIC_OPT_BEST = "optimizer/best"
+#: the plant's episode action
+EPISODE_ACTION = "run_episode"
+
+
+def reset_service_name(node_name: str) -> str:
+    """Service through which the plant resets node ``node_name`` for an episode (in the plant's namespace)."""
+    return f"{node_name}/reset_episode"
+
+
+def absolute(name: str) -> str:
+    """``"vehicle_state"`` -> ``"/vehicle_state"``: the name in the root namespace (as bags store it)."""
+    return name if name.startswith("/") else "/" + name
+
+
+#: every topic of an episode (absolute name) with its message type
+TOPIC_TYPES: dict[str, str] = {
+    absolute(TOPIC_CLOCK): "rosgraph_msgs/msg/Clock",
+    absolute(TOPIC_ROAD): "susp_interfaces/msg/RoadInput",
+    absolute(TOPIC_STATE): "susp_interfaces/msg/VehicleState",
+    absolute(TOPIC_COMMAND): "susp_interfaces/msg/ActuatorCommand",
+    absolute(TOPIC_PROGRESS): "susp_interfaces/msg/EpisodeProgress",
+    absolute(TOPIC_RESULT): "susp_interfaces/msg/EpisodeResult",
+    absolute(TOPIC_OPT_PROGRESS): "susp_interfaces/msg/OptimizerProgress",
+}
+
+#: the topics a recorder records by default (``susp sim --record``, ``record:=true`` in the launch file)
+RECORDED_TOPICS: tuple[str, ...] = tuple(absolute(t) for t in (
+    TOPIC_CLOCK, TOPIC_ROAD, TOPIC_STATE, TOPIC_COMMAND, TOPIC_PROGRESS, TOPIC_RESULT))

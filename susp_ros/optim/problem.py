@@ -30,6 +30,7 @@ from ..core.control import LAW_PARAMS, OPT_BOUNDS
 from ..errors import DesignError, ParameterError
 from ..core.lqr import WEIGHT_GROUPS, log_weights
 from ..core.params import DESIGN_BOUNDS, DESIGN_NAMES
+from ..core.rules import LOG_WEIGHT_RULE
 
 __all__ = [
     "EvaluateFn",
@@ -60,8 +61,8 @@ LQR_GROUPS: tuple[str, ...] = ("seat_disp", "seat_vel", "body_vel", "roll", "rol
 LQR_BOUNDS: tuple[float, float] = (6.0, 13.0)
 #: Name prefix of LQR variables in a space.
 LQR_PREFIX = "lqr."
-#: Range of a log10 LQR weight accepted by the core (:func:`susp_ros.core.lqr.log_weights`).
-LQR_LOG_RANGE: tuple[float, float] = (-6.0, 16.0)
+#: Range of a log10 LQR weight accepted by the core (:data:`susp_ros.core.rules.LOG_WEIGHT_RULE`).
+LQR_LOG_RANGE: tuple[float, float] = (float(LOG_WEIGHT_RULE.lo), float(LOG_WEIGHT_RULE.hi))  # type: ignore[arg-type]
 
 
 @dataclass(frozen=True)

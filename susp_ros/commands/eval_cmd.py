@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import argparse
 import json
+from collections.abc import Sequence
 from typing import Any
 
 from ..config import add_episode_arguments, episode_config_from_args
@@ -84,25 +85,32 @@ _ROWS = (
 )
 
 
+def row_lines(r: dict[str, Any], rows: Sequence[tuple[str, str, str]]) -> list[str]:
+    """One line ``text value unit`` per ``(key, text, unit)`` row of result ``r`` (lists: one value per corner)."""
+    def fmt(v: Any) -> str:
+        return "  ".join(f"{x:.4g}" for x in v) if isinstance(v, list) else f"{v:.4g}"
+
+    return [f"  {text:<42} {fmt(r[k]):>36} {unit}" for k, text, unit in rows]
+
+
+def feasible_line(r: dict[str, Any]) -> str:
+    """``feasible: ...`` with the violated constraints of result ``r``."""
+    viol = [f"g{i + 1}={g:.3g}" for i, g in enumerate(r["g"]) if g is not None and g > 0]
+    return f"  feasible: {r['feasible']}" + (f"  (violated: {', '.join(viol)})" if viol else "")
+
+
 def format_table(r: dict[str, Any]) -> str:
     """Readable table of one result dict."""
     from ..core.iso2631 import comfort_label
-
-    def fmt(v: Any) -> str:
-        if isinstance(v, list):
-            return "  ".join(f"{x:.4g}" for x in v)
-        return f"{v:.4g}"
 
     d = r["design"]
     lines = [f"design {r.get('design_name', '')} ({r['mode']}): " + ", ".join(f"{k}={v:g}" for k, v in d.items())]
     if r.get("controller"):
         c = r["controller"]
         lines.append(f"  controller {c['name']}" + "".join(f", {k}={v:g}" for k, v in c["params"].items()))
-    for k, text, unit in _ROWS:
-        lines.append(f"  {text:<42} {fmt(r[k]):>36} {unit}")
-    viol = [f"g{i + 1}={g:.3g}" for i, g in enumerate(r["g"]) if g > 0]
+    lines += row_lines(r, _ROWS)
     lines.append(f"  comfort (ISO 2631-1): {comfort_label(r['seat_wrms'])}")
-    lines.append(f"  feasible: {r['feasible']}" + (f"  (violated: {', '.join(viol)})" if viol else ""))
+    lines.append(feasible_line(r))
     if r.get("out_of_bounds"):
         lines.append(f"  outside the paper's Table 2 bounds: {', '.join(r['out_of_bounds'])}")
     if r.get("error"):

@@ -152,19 +152,16 @@ _ROWS = (
 
 def format_spectral(r: dict[str, Any]) -> str:
     """Readable table of one spectral result dict."""
-    def fmt(v: Any) -> str:
-        return "  ".join(f"{x:.4g}" for x in v) if isinstance(v, list) else f"{v:.4g}"
+    from .eval_cmd import feasible_line, row_lines
 
     rd = r["road"]
     lines = [f"design {r.get('design_name', '')} ({r['mode']}), spectral on ISO 8608 class {rd['road_class']} "
              f"at {rd['speed']:g} m/s (independent tracks, rear delayed {rd['tau']:.3f} s): "
              + ", ".join(f"{k}={v:g}" for k, v in r["design"].items())]
-    for k, text, unit in _ROWS:
-        lines.append(f"  {text:<42} {fmt(r[k]):>36} {unit}")
-    viol = [f"g{i + 1}={g:.3g}" for i, g in enumerate(r["g"]) if g is not None and g > 0]
+    lines += row_lines(r, _ROWS)
     lines.append(f"  comfort (ISO 2631-1): {r['comfort']}")
     lines.append(f"  constraints applied: {' '.join(r['g_applied'])} (max values as {r['peak_factor']:g} sigma)")
-    lines.append(f"  feasible: {r['feasible']}" + (f"  (violated: {', '.join(viol)})" if viol else ""))
+    lines.append(feasible_line(r))
     if r.get("error"):
         lines.append(f"  error: {r['error']}")
     return "\n".join(lines)

@@ -10,7 +10,7 @@ the core's one validator (:mod:`susp_ros.core.rules`): the same words as
 """
 from __future__ import annotations
 
-import math
+import re
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -18,7 +18,7 @@ from typing import Any
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType
 
 from ..core.params import load_params_file, yaml_loader
-from ..core.rules import LOG_WEIGHT_RULE, RULES
+from ..core.rules import LOG_WEIGHT_RULE, RULES, Rule
 from ..core.rules import reason as core_reason
 from ..errors import ConfigError
 
@@ -63,6 +63,15 @@ class ParamSpec:
         """Checked by the core's rule of this name (:func:`susp_ros.core.rules.reason`)."""
         return self.core or self.name.startswith(_CORE_PREFIXES)
 
+    def rule(self) -> Rule:
+        """This number parameter's range as a core :class:`~susp_ros.core.rules.Rule` (the one validator)."""
+        lo, lo_open = self.lo, False
+        if self.positive and (lo is None or lo <= 0):
+            lo, lo_open = 0.0, True
+        units = re.findall(r"\[([^\]]*)\]", self.description)
+        return Rule(lo, self.hi, lo_open=lo_open, unit=units[-1] if units else "",
+                    integer=isinstance(self.default, int))
+
     def descriptor(self) -> ParameterDescriptor:
         d = ParameterDescriptor(name=self.name, description=self.description, read_only=self.read_only)
         if self.by_core:
@@ -95,26 +104,18 @@ class ParamSpec:
     def check(self, value: Any) -> str | None:
         """Reason why ``value`` is not acceptable, or None.
 
-        A parameter with a rule in the core (:data:`susp_ros.core.rules.RULES`, ``road.*``)
-        is answered by the core's one validator, with the words ``susp eval`` uses.
+        A parameter with a rule in the core (:data:`susp_ros.core.rules.RULES`, ``lqr.*``, ``road.*``)
+        is answered by that rule, a number by :meth:`rule`: the core's one validator, with the words
+        ``susp eval`` uses.
         """
         if isinstance(self.default, bool):
-            return None if isinstance(value, bool) else f"{self.name} must be a bool, got {value!r}"
+            return None if isinstance(value, bool) else f"{self.name} = {value!r} must be a bool"
         if self.by_core:
             return core_reason(self.name, value)
         if isinstance(self.default, int | float):
-            if isinstance(value, bool) or not isinstance(value, int | float):
-                return f"{self.name} must be a number, got {value!r}"
-            v = float(value)
-            if not math.isfinite(v):
-                return f"{self.name} must be finite, got {v!r}"
-            if self.positive and v <= 0:
-                return f"{self.name} must be positive, got {v!r}"
-            if (self.lo is not None and v < self.lo) or (self.hi is not None and v > self.hi):
-                return f"{self.name} = {v!r} is outside [{self.lo:g}, {self.hi:g}]"
-            return None
+            return self.rule().reason(self.name, value)
         if isinstance(self.default, str) and self.choices and value not in self.choices:
-            return f"{self.name} must be one of {', '.join(self.choices)}, got {value!r}"
+            return f"{self.name} = {value!r} must be one of {', '.join(self.choices)}"
         return None
 
 

@@ -80,7 +80,8 @@ def test_override_rules_as_rcl_reads_them():
     specs = [ParamSpec("a", 1.0, "", 0.0, 2.0)]
     check_params_files(["plant", "--ros-args", "-p", "a:=1.5", "-p", "use_sim_time:=true"], specs, "plant")
     check_params_files(["plant", "--ros-args", "-p", "other:a:=7.0"], specs, "plant")  # not for this node
-    with pytest.raises(Exception, match=r"a = 7\.0 is outside"):
+    # a node's own number is refused by the core's one validator, in its words
+    with pytest.raises(Exception, match=r"a = 7\.0 must be in \[0, 2\]"):
         check_params_files(["plant", "--ros-args", "-p", "a:=7.0"], specs, "plant")
 
 
@@ -99,3 +100,22 @@ def test_optimizer_without_backend_names_what_is_missing(backend, extra, missing
     assert len(errors) == 1, out
     assert "not available within 1 s" in errors[0] and all(m in errors[0] for m in missing), errors[0]
 
+
+@pytest.mark.parametrize("spec,value", [
+    (ParamSpec("flush_timeout", 1.0, "wait [s]", 0.0, 60.0), -1.0),
+    (ParamSpec("flush_timeout", 1.0, "wait [s]", 0.0, 60.0), float("nan")),
+    (ParamSpec("flush_timeout", 1.0, "wait [s]", 0.0, 60.0), "soon"),
+    (ParamSpec("rate", 1.0, "speed [-]", None, None, positive=True), 0.0),
+    (ParamSpec("block", 100, "samples [-]", 1, 100000), 2.5),
+])
+def test_a_nodes_own_number_is_refused_in_the_words_of_the_core(spec, value):
+    from susp_ros.core.rules import Rule
+
+    got = spec.check(value)
+    assert got is not None and got.startswith(f"{spec.name} = {value!r} must be")
+    # the same words as a core rule of that range
+    lo, lo_open = (0.0, True) if spec.positive and spec.lo is None else (spec.lo, False)
+    unit = spec.description[spec.description.rindex("[") + 1:-1]
+    assert got == Rule(lo, spec.hi, lo_open=lo_open, unit=unit, integer=isinstance(spec.default, int)).reason(
+        spec.name, value)
+    assert spec.check(spec.default) is None

@@ -1,0 +1,100 @@
+"""Dependencies of the package go only downwards, and no node imports another node.
+
+Read from the source with ``ast`` (every import, inside functions too), so a
+lazy import cannot hide a cycle.  Layers, lowest first: the names and
+environment modules (``errors``, ``topics``, ``rosenv``, ``dds``), ``core``,
+``config`` / ``optim``, ``bag``, ``nodes``, then ``graph`` and the reports,
+then ``commands`` and ``cli``.
+"""
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent / "susp_ros"
+
+#: rank of each part of the package: a module may import only parts of lower or equal rank
+RANK = {
+    "susp_ros": 0, "errors": 0, "topics": 0, "rosenv": 1, "dds": 1,
+    "core": 2, "config": 3, "optim": 3, "bag": 4, "nodes": 5,
+    "graph": 6, "netns": 6, "plots": 6, "report": 6, "report_frequency": 6,
+    "commands": 7, "cli": 7,
+}
+#: modules of nodes/ that are not nodes: every node may use them; they use no node
+NODE_HELPERS = {"base", "lane", "params", "qos", "runner", "schemas", "convert", "__init__"}
+#: the node that composes the others into one process (its job is to import them)
+COMPOSER = "container"
+#: node -> node imports being removed elsewhere in issue 11 (nodes/evaluator.py -> nodes/road_profile.py)
+PENDING = {("evaluator", "road_profile")}
+
+
+def _module(path: Path) -> str:
+    parts = list(path.relative_to(ROOT.parent).with_suffix("").parts)
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
+def _imports(path: Path) -> set[str]:
+    """Every ``susp_ros...`` module named by an import statement of ``path``."""
+    name = _module(path)
+    package = name if path.name == "__init__.py" else name.rsplit(".", 1)[0]
+    out = set()
+    for node in ast.walk(ast.parse(path.read_text(), str(path))):
+        if isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package.split(".")[: len(package.split(".")) - node.level + 1]
+                target = ".".join(base + ([node.module] if node.module else []))
+                names = [target] + [f"{target}.{a.name}" for a in node.names]
+            else:
+                names = [node.module or ""]
+            out.update(n for n in names if n.startswith("susp_ros"))
+        elif isinstance(node, ast.Import):
+            out.update(a.name for a in node.names if a.name.startswith("susp_ros"))
+    return out
+
+
+def _part(module: str) -> str:
+    parts = module.split(".")
+    return parts[1] if len(parts) > 1 else parts[0]
+
+
+SOURCES = sorted(ROOT.rglob("*.py"))
+
+
+def test_every_part_of_the_package_has_a_layer():
+    assert {_part(_module(p)) for p in SOURCES} <= set(RANK), sorted({_part(_module(p)) for p in SOURCES} - set(RANK))
+
+
+@pytest.mark.parametrize("path", SOURCES, ids=lambda p: str(p.relative_to(ROOT.parent)))
+def test_imports_go_only_downwards(path):
+    part = _part(_module(path))
+    up = sorted(m for m in _imports(path) if _part(m) in RANK and RANK[_part(m)] > RANK[part])
+    assert not up, f"{path.relative_to(ROOT.parent)} ({part}, layer {RANK[part]}) imports higher layers: {up}"
+
+
+def test_no_node_imports_another_node():
+    nodes = {p.stem for p in (ROOT / "nodes").glob("*.py")} - NODE_HELPERS
+    assert {"plant", "controller", "iso_metrics", "road_profile", "recorder", "player"} <= nodes
+    bad = []
+    for p in sorted((ROOT / "nodes").glob("*.py")):
+        if p.stem == COMPOSER:
+            continue
+        for m in _imports(p):
+            parts = m.split(".")
+            if len(parts) >= 3 and parts[1] == "nodes" and parts[2] in nodes and parts[2] != p.stem \
+                    and (p.stem, parts[2]) not in PENDING:
+                bad.append(f"{p.stem} -> {parts[2]}")
+            if p.stem in NODE_HELPERS and len(parts) >= 3 and parts[1] == "nodes" and parts[2] in nodes:
+                bad.append(f"helper {p.stem} -> node {parts[2]}")
+    assert not bad, bad
+
+
+@pytest.mark.parametrize("name", ["errors", "topics", "rosenv", "dds"])
+def test_the_lowest_layer_imports_no_ros(name):
+    """Names and waits are read by the bag package, graph.py and the launch file without rclpy."""
+    tree = ast.parse((ROOT / f"{name}.py").read_text())
+    top = [n for n in tree.body if isinstance(n, ast.Import | ast.ImportFrom)]
+    mods = {a.name.split(".")[0] for n in top if isinstance(n, ast.Import) for a in n.names} | \
+           {(n.module or "").split(".")[0] for n in top if isinstance(n, ast.ImportFrom) and not n.level}
+    assert not mods & {"rclpy", "rcl_interfaces", "rosgraph_msgs", "susp_interfaces", "launch", "launch_ros"}, mods

@@ -28,6 +28,7 @@ from typing import Any
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from ..core.rules import Rule
 from ..dds import wait_matched, wait_subscribers
 from ..errors import BagError
 from ..topics import TOPIC_CLOCK
@@ -131,15 +132,19 @@ class PlayOptions:
     ack_timeout: float = 5.0
 
     def check(self) -> None:
-        """Raise ValueError naming the first bad option."""
-        if not (math.isfinite(self.rate) and self.rate > 0):
-            raise ValueError(f"rate must be finite and positive, got {self.rate!r}")
-        for name in ("start_offset", "clock_hz", "delay", "wait_timeout", "match_timeout", "ack_timeout"):
-            v = getattr(self, name)
-            if not (math.isfinite(v) and v >= 0):
-                raise ValueError(f"{name} must be finite and non-negative, got {v!r}")
-        if self.wait_for_subscribers < 0:
-            raise ValueError(f"wait_for_subscribers must be >= 0, got {self.wait_for_subscribers!r}")
+        """Raise ValueError naming the first bad option (in the words of the core's one validator)."""
+        for name, rule in _OPTION_RULES.items():
+            if (why := rule.reason(name, getattr(self, name))):
+                raise ValueError(why)
+
+
+#: the range of every option (:class:`susp_ros.core.rules.Rule`: finite numbers)
+_OPTION_RULES: dict[str, Rule] = {
+    "rate": Rule(0.0, None, lo_open=True),
+    **{n: Rule(0.0, None, unit="s") for n in ("start_offset", "delay", "wait_timeout", "match_timeout", "ack_timeout")},
+    "clock_hz": Rule(0.0, None, unit="Hz"),
+    "wait_for_subscribers": Rule(0.0, None, integer=True),
+}
 
 
 @dataclass

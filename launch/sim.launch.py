@@ -23,9 +23,9 @@ from launch.substitutions import LaunchConfiguration, PathJoinSubstitution
 from launch_ros.actions import Node
 from launch_ros.substitutions import FindPackageShare
 
-from susp_ros.topics import RECORDED_TOPICS, TOPIC_CLOCK
+from susp_ros.topics import GRAPH_NODES, RECORDED_TOPICS, TOPIC_CLOCK
 
-NODES = ("road_profile", "plant", "controller", "iso_metrics")
+NODES = GRAPH_NODES
 
 
 CONFIG_FILES = ("vehicle.yaml", "road_paper.yaml", "lqr.yaml", "sim.yaml")

@@ -14,6 +14,8 @@ import time
 from collections.abc import Callable, Sequence
 from typing import Any
 
+from .topics import GRAPH_NODES
+
 __all__ = ["unmatched", "MatchWait", "wait_matched", "wait_subscribers", "flush", "GRAPH_READERS", "POLL"]
 
 #: seconds between two looks at the graph while waiting (matching runs in DDS threads)
@@ -21,7 +23,7 @@ POLL = 0.01
 
 #: nodes of the episode graph: by the time an episode ends they have consumed every message of it
 #: that they need (the plant cannot finish without its inputs, iso_metrics not without every state)
-GRAPH_READERS = frozenset({"plant", "controller", "iso_metrics", "road_profile"})
+GRAPH_READERS = frozenset(GRAPH_NODES)
 
 
 def unmatched(node: Any, pubs: Sequence[tuple[Any, str]]) -> list[str]:

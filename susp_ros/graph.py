@@ -24,12 +24,11 @@ from .config import config_dir
 from .errors import GraphError, SuspError
 from .core.params import Design
 from .rosenv import NodeProcess, discovery_defaults, namespace_args, normalize_namespace, ros_env
-from .topics import (EPISODE_ACTION, RECORDED_TOPICS, TOPIC_CLOCK, TOPIC_COMMAND, TOPIC_RESULT, TOPIC_ROAD, TOPIC_STATE,
+from .topics import (EPISODE_ACTION, GRAPH_NODES, RECORDED_TOPICS, TOPIC_CLOCK, TOPIC_COMMAND, TOPIC_RESULT, TOPIC_ROAD, TOPIC_STATE,
                      reset_service_name)
 
 __all__ = ["Graph", "GRAPH_NODES", "design_params_file", "run_episodes_parallel"]
 
-GRAPH_NODES = ("road_profile", "plant", "controller", "iso_metrics")
 #: niceness of the nodes off the lockstep critical path (iso_metrics reads the state from a deep
 #: reader queue; road_profile publishes ahead of the clock), so that on few cores the plant and
 #: the controller get the CPU first when a message wakes them (bench/bench_graph.py)

@@ -1,4 +1,4 @@
-"""The names of the graph's topics, action and services, and the types of its topics: the one place.
+"""The names of the graph's nodes, topics, action and services, and the types of its topics: the one place.
 
 No ROS import here: the nodes, the bag package, :mod:`susp_ros.graph`, the
 commands and ``launch/sim.launch.py`` all read these names.
@@ -17,8 +17,11 @@ from __future__ import annotations
 __all__ = [
     "TOPIC_CLOCK", "TOPIC_ROAD", "TOPIC_STATE", "TOPIC_COMMAND", "TOPIC_PROGRESS", "TOPIC_RESULT",
     "TOPIC_OPT_PROGRESS", "TOPIC_OPT_BEST", "EPISODE_ACTION", "reset_service_name", "absolute", "TOPIC_TYPES",
-    "RECORDED_TOPICS",
+    "RECORDED_TOPICS", "GRAPH_NODES",
 ]
+
+#: the nodes of the episode graph, in start order (``susp sim``, ``launch/sim.launch.py``)
+GRAPH_NODES: tuple[str, ...] = ("road_profile", "plant", "controller", "iso_metrics")
 
 #: the one absolute name of the graph: rclpy's TimeSource (use_sim_time) subscribes to it
 TOPIC_CLOCK = "/clock"

@@ -104,7 +104,7 @@ def optimize(method: str, mode: str, seed: int, budget: int | None = None, *, ba
     from ..errors import GraphError
     from ..graph import Graph
     from ..nodes.qos import progress_qos
-    from ..topics import TOPIC_OPT_PROGRESS
+    from ..topics import GRAPH_NODES, TOPIC_OPT_PROGRESS
     from ..optim import SearchSpace, read_trial_log
     from ..optim.runner import DEFAULT_BUDGET, DEFAULT_POP_SIZE, min_budget
     from ..rosenv import NodeProcess
@@ -143,7 +143,7 @@ def optimize(method: str, mode: str, seed: int, budget: int | None = None, *, ba
         raise ParameterError(f"--graphs must be >= 1 and --evaluators >= 0, got {graphs} and {evaluators}")
     discover = backend == "batch" and evaluators == 0
     names = [f"evaluator_{i}" for i in range(evaluators)]
-    nodes = () if backend == "batch" else ("road_profile", "plant", "controller", "iso_metrics")
+    nodes = () if backend == "batch" else GRAPH_NODES
     # a fresh domain per run (unless this process already has a ROS context, or the evaluators are
     # discovered in the user's domain): processes of an earlier run whose DDS participants have not
     # timed out yet can never answer this one

@@ -35,7 +35,7 @@ def unmatched(node: Any, pubs: Sequence[tuple[Any, str]]) -> list[str]:
     try:
         # the publisher's own (expanded and remapped) name: count_subscribers() does not remap
         return [t for pub, t in pubs if pub.get_subscription_count() < node.count_subscribers(pub.topic_name)]
-    except Exception:  # noqa: BLE001 - context shut down meanwhile
+    except RuntimeError:  # rclpy's RCLError / InvalidHandle: the context shut down meanwhile
         return []
 
 

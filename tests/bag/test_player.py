@@ -67,6 +67,7 @@ def make_bag(path: Path, n: int = N, hz: float = HZ, *, unknown: bool = True) ->
 class _FakePub:
     def __init__(self, topic: str, log: list[tuple[str, float, Any]]) -> None:
         self.topic = topic
+        self.topic_name = topic  # as rclpy's Publisher: the expanded (and remapped) name
         self.log = log
 
     def publish(self, data: Any) -> None:

@@ -41,7 +41,9 @@ Laws
 
 Every law runs at the controller's fixed rate (``every`` plant steps, the
 force held in between: zero-order hold) and the optional force limit clips
-each corner to +-limit, exactly as LQR (:class:`~.simulate.Controller`).
+each corner to +-limit, exactly as LQR (:func:`clip_forces`, used by
+:class:`~.simulate.Controller` and the ``controller`` node alike; ``None`` is
+"no limit", the node's parameter value 0 is converted by :func:`force_limit`).
 The four linear laws are linear time-invariant at the plant rate without a
 limit, so the evaluator runs them through the fast modal path with their gain.
 """
@@ -59,7 +61,7 @@ from .model import N_STATE, corner_positions
 from .params import DESIGN_BOUNDS, DESIGN_NAMES, Vehicle
 
 __all__ = ["LAWS", "LawParam", "LAW_PARAMS", "ControlLaw", "make_law", "corner_velocity_rows",
-           "law_params", "OPT_BOUNDS", "plant_designs"]
+           "law_params", "OPT_BOUNDS", "plant_designs", "state_feedback", "clip_forces", "force_limit"]
 
 #: every law by name
 LAWS: tuple[str, ...] = ("lqr", "skyhook", "groundhook", "hybrid", "semi_skyhook")
@@ -136,6 +138,29 @@ def law_params(name: str, given: Mapping[str, Any] | None = None) -> dict[str, f
     return out
 
 
+def state_feedback(K: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """Full-state feedback ``F = -K x``: forces (P, 4) in N of gains K (P, 4, 16) and states x (P, 16)."""
+    return -np.einsum("pij,pj->pi", K, x)
+
+
+def clip_forces(f: np.ndarray, limit: float | None) -> tuple[np.ndarray, np.ndarray]:
+    """Forces (P, 4) clipped to +-``limit`` (N) per actuator, and whether each design saturated (P,).
+
+    ``limit`` None means no limit (the forces are returned as they are); a design
+    saturates when one of its forces exceeds the limit in magnitude.
+    """
+    if limit is None:
+        return f, np.zeros(f.shape[0], dtype=bool)
+    sat = np.any(np.abs(f) > limit, axis=1)
+    return np.clip(f, -limit, limit), sat
+
+
+def force_limit(value: float) -> float | None:
+    """The force limit (N) of a ROS parameter whose 0 means "no limit": None for 0, else the value."""
+    v = float(value)
+    return v if v > 0.0 else None
+
+
 def corner_velocity_rows(vehicle: Vehicle) -> tuple[np.ndarray, np.ndarray]:
     """Rows ``Vb``, ``Vw`` (4, 16) with ``Vb x`` = body velocity at each corner, ``Vw x`` = wheel velocity (m/s).
 
@@ -207,7 +232,7 @@ class ControlLaw:
     def force(self, x: np.ndarray) -> np.ndarray:
         """Unclipped actuator forces (P, 4) in N for states ``x`` (P, 16)."""
         if self.K is not None:
-            return -np.einsum("pij,pj->pi", self.K, x)
+            return state_feedback(self.K, x)
         vb = x @ self.Vb.T
         v = vb - x @ self.Vw.T
         p = self.params

@@ -532,13 +532,13 @@ def test_modal_scan_equals_per_sample_recurrence(designs, mode, monkeypatch):
 
     Different arithmetic, so not bit-equal: 1e-10 (the jerk, a backward difference
     times fs, loses three digits of the accelerations' ~1e-15 agreement)."""
-    from susp_ros.core import simulate
+    from susp_ros.core.simulate import modal as simulate
 
     cfg = EpisodeConfig(mode=mode, duration=1.5)
     designs = designs[::2]
-    scan = evaluate(designs, cfg, method="modal")
+    scan = evaluate(designs, cfg, method="modal-numpy")
     monkeypatch.setattr(simulate, "_SCAN_GAIN", 1.0)  # no design qualifies for the scan
-    loop = evaluate(designs, cfg, method="modal")
+    loop = evaluate(designs, cfg, method="modal-numpy")
     assert_metrics_close(scan.metrics, loop.metrics, 1e-10)
     # a population mixing both paths: threshold between the designs' fastest modes
     from susp_ros.core.discretize import discretize
@@ -553,7 +553,7 @@ def test_modal_scan_equals_per_sample_recurrence(designs, mode, monkeypatch):
     thr = np.median(fastest)
     assert fastest.min() < thr < fastest.max()
     monkeypatch.setattr(simulate, "_SCAN_GAIN", thr ** -simulate._SCAN)
-    mixed = evaluate(designs, cfg, method="modal")
+    mixed = evaluate(designs, cfg, method="modal-numpy")
     assert_metrics_close(mixed.metrics, loop.metrics, 1e-10)
     # and each design is computed exactly as it is on its own path
     for p, scanned in enumerate(fastest > thr):

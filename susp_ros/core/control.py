@@ -52,7 +52,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, TypedDict
 
 import numpy as np
 
@@ -61,10 +61,17 @@ from .model import N_STATE, corner_positions
 from .params import DESIGN_BOUNDS, DESIGN_NAMES, Vehicle
 
 __all__ = ["LAWS", "LawParam", "LAW_PARAMS", "ControlLaw", "make_law", "corner_velocity_rows",
-           "law_params", "OPT_BOUNDS", "plant_designs", "state_feedback", "clip_forces", "force_limit"]
+           "law_params", "OPT_BOUNDS", "plant_designs", "LawDescription", "state_feedback", "clip_forces", "force_limit"]
 
 #: every law by name
 LAWS: tuple[str, ...] = ("lqr", "skyhook", "groundhook", "hybrid", "semi_skyhook")
+
+
+class LawDescription(TypedDict):
+    """A law and its parameter values, as results report it (JSON-ready)."""
+
+    name: str
+    params: dict[str, float]
 
 
 @dataclass(frozen=True)
@@ -243,7 +250,7 @@ class ControlLaw:
         c = np.clip(c, cmin, cmax)
         return -(c - cmin) * v
 
-    def describe(self, p: int = 0) -> dict[str, Any]:
+    def describe(self, p: int = 0) -> LawDescription:
         """JSON-ready ``{"name": ..., "params": {...}}`` of design p."""
         return {"name": self.name, "params": {k: float(v[p]) for k, v in self.params.items()}}
 

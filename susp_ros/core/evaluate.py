@@ -11,23 +11,24 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, TypedDict, cast
 
 import numpy as np
 
 from . import lqr as lqr_mod
-from .control import ControlLaw, law_params, make_law
+from .control import ControlLaw, LawDescription, law_params, make_law
 from .discretize import discretize_model
 from ..errors import ParameterError, SuspError
 from .rules import LOG_WEIGHT_RULE, WK_RATE_OK_HZ, require
 from .metrics import (CORNER_KEYS, DIVERGED, FAILED_OBJECTIVE, METRIC_KEYS, NEEDED_OUTPUTS,
                       EpisodeAccumulator, Limits)
-from .model import build_model, output_matrices
+from .model import build_model, output_matrices, outputs
 from .params import DESIGN_BOUNDS, DESIGN_NAMES, Design, Vehicle, design_matrix, design_reasons, out_of_bounds
 from .road import PaperDoubleDepression, Road, sample_road
 from .simulate import HAVE_FUSED, Controller, fused_modal_metrics, modal_response, stepper_response
 
-__all__ = ["EpisodeConfig", "BatchResult", "evaluate", "evaluate_one", "result_to_json", "RESULT_KEYS"]
+__all__ = ["EpisodeConfig", "BatchResult", "DesignResult", "evaluate", "evaluate_one", "result_to_json",
+           "RESULT_KEYS"]
 
 MODES = ("passive", "active")
 
@@ -130,6 +131,65 @@ class EpisodeConfig:
 RESULT_KEYS: tuple[str, ...] = METRIC_KEYS + CORNER_KEYS + ("g", "objective", "feasible")
 
 
+class _DesignResultKeys(TypedDict):
+    """The keys every :class:`DesignResult` has."""
+
+    seat_wrms: float
+    body_wrms: float
+    seat_acc_max: float
+    body_acc_max: float
+    seat_disp_max: float
+    body_disp_max: float
+    pitch_max_rad: float
+    pitch_max_deg: float
+    pitch_acc_max: float
+    roll_max_rad: float
+    roll_max_deg: float
+    roll_acc_max: float
+    seat_jerk_max: float
+    body_jerk_max: float
+    natural_freq_hz: float
+    front_ride_freq_hz: float
+    rear_ride_freq_hz: float
+    seat_mtvv: float
+    seat_vdv: float
+    seat_crest_factor: float
+    body_mtvv: float
+    body_vdv: float
+    travel_max: list[float]
+    wheel_disp_max: list[float]
+    tyre_defl_max: list[float]
+    tyre_load_ratio_max: list[float]
+    actuator_force_max: list[float]
+    actuator_force_rms: list[float]
+    actuator_power_mean: list[float]
+    actuator_power_max: list[float]
+    g: list[float]
+    objective: float
+    feasible: bool
+    #: design variable name -> value (:data:`~susp_ros.core.params.DESIGN_NAMES`)
+    design: dict[str, float]
+    #: names of the design variables outside the paper's Table 2 bounds
+    out_of_bounds: list[str]
+    mode: str
+    #: why the design failed (None when it did not)
+    error: str | None
+
+
+class DesignResult(_DesignResultKeys, total=False):
+    """Every metric of one design on one episode: the ``susp eval --json`` keys (a plain dict at run time).
+
+    Units as in :mod:`~susp_ros.core.metrics`; the per-corner lists in corner
+    order FL, RL, FR, RR.  The keys are :data:`RESULT_KEYS`, ``design``,
+    ``out_of_bounds``, ``mode``, ``error`` and, in an active episode whose law is
+    known, ``controller`` (a test keeps them equal).  (``total=False`` rather than
+    ``NotRequired``: Python 3.11 does not see ``NotRequired`` in a postponed annotation.)
+    """
+
+    #: the control law of an active episode (absent when passive or unknown)
+    controller: LawDescription
+
+
 @dataclass
 class BatchResult:
     """Metrics of P designs: ``metrics[key]`` arrays with leading axis P."""
@@ -139,12 +199,12 @@ class BatchResult:
     metrics: dict[str, np.ndarray]
     errors: list[str | None]
     #: per design {"name": law, "params": {...}} of an active episode, else None
-    controllers: list[dict[str, Any] | None] | None = None
+    controllers: list[LawDescription | None] | None = None
 
     def __len__(self) -> int:
         return int(self.designs.shape[0])
 
-    def one(self, p: int) -> dict[str, Any]:
+    def one(self, p: int) -> DesignResult:
         """Plain JSON-ready dict of design p (the ``susp eval --json`` keys)."""
         m = self.metrics
         out: dict[str, Any] = {}
@@ -161,9 +221,9 @@ class BatchResult:
         if self.controllers is not None and self.controllers[p] is not None:
             out["controller"] = self.controllers[p]
         out["error"] = self.errors[p]
-        return out
+        return cast(DesignResult, out)
 
-    def to_dicts(self) -> list[dict[str, Any]]:
+    def to_dicts(self) -> list[DesignResult]:
         return [self.one(p) for p in range(len(self))]
 
 
@@ -213,7 +273,7 @@ def evaluate(designs: Design | Sequence[Design] | np.ndarray, cfg: EpisodeConfig
     xs = np.where(bad[:, None], _STAND_IN, x)
     parts: list[dict[str, np.ndarray]] = []
     lv = {k: np.broadcast_to(np.asarray(v, dtype=float), (P,)) for k, v in (law_values or {}).items()}
-    controllers: list[dict[str, Any] | None] | None = None if cfg.mode != "active" else []
+    controllers: list[LawDescription | None] | None = None if cfg.mode != "active" else []
     plant = x.copy()
     for c0 in range(0, P, chunk):
         sl = slice(c0, min(P, c0 + chunk))
@@ -341,9 +401,7 @@ def _evaluate_chunk(x: np.ndarray, cfg: EpisodeConfig, q: np.ndarray, lw: np.nda
         sub_acc = EpisodeAccumulator(len(idx), cfg.fs)
         with np.errstate(over="ignore", invalid="ignore"):
             for k0, X, F in stepper_response(sub, q, ctrl):
-                Y = np.matmul(Cx[idx], X) + np.matmul(Df[idx], F)
-                Y += np.einsum("prc,kc->prk", Dq[idx], q[k0:k0 + X.shape[2]])
-                sub_acc.update(Y)
+                sub_acc.update(outputs(Cx[idx], Dq[idx], Df[idx], X, q[k0:k0 + X.shape[2]].T, F))
         if use_modal:
             _merge(acc, sub_acc, idx)
         else:
@@ -374,7 +432,7 @@ def _law_subset(law: ControlLaw, idx: np.ndarray) -> ControlLaw:
                    K=None if law.K is None else law.K[idx])
 
 
-def evaluate_one(design: Design, cfg: EpisodeConfig | None = None, **kw: Any) -> dict[str, Any]:
+def evaluate_one(design: Design, cfg: EpisodeConfig | None = None, **kw: Any) -> DesignResult:
     """Evaluate a single design; returns the JSON-ready dict."""
     return evaluate([design], cfg, **kw).one(0)
 
@@ -419,7 +477,7 @@ def time_histories(design: Design, cfg: EpisodeConfig | None = None) -> tuple[np
         fs_.append(F[0])
     X = np.concatenate(xs, axis=1)
     F = np.concatenate(fs_, axis=1)
-    Y = Cx[0] @ X + Df[0] @ F + Dq[0] @ q.T
+    Y = outputs(Cx[0], Dq[0], Df[0], X, q.T, F)
     out = {n: Y[i] for i, n in enumerate(OUTPUT_NAMES)}
     from .metrics import backward_jerk
     out["seat_jerk"] = backward_jerk(out["seat_acc"], cfg.fs)
@@ -432,7 +490,7 @@ __all__ += ["time_histories"]
 
 
 def metrics_from_states(design: Design, cfg: EpisodeConfig, x: np.ndarray, q: np.ndarray,
-                        f: np.ndarray) -> dict[str, Any]:
+                        f: np.ndarray) -> DesignResult:
     """Recompute every metric of one episode from its recorded samples.
 
     Parameters
@@ -450,7 +508,7 @@ def metrics_from_states(design: Design, cfg: EpisodeConfig, x: np.ndarray, q: np
     Cx, Dq, Df = output_matrices(model)
     rows = list(NEEDED_OUTPUTS)
     x, q, f = (np.asarray(a, dtype=float) for a in (x, q, f))
-    Y = Cx[0, rows] @ x.T + Dq[0, rows] @ q.T + Df[0, rows] @ f.T
+    Y = outputs(Cx[0, rows], Dq[0, rows], Df[0, rows], x.T, q.T, f.T)
     acc = EpisodeAccumulator(1, cfg.fs)
     acc.update(Y[None])
     with np.errstate(over="ignore", invalid="ignore"):

@@ -53,6 +53,7 @@ __all__ = [
     "build_model",
     "corner_positions",
     "output_matrices",
+    "outputs",
 ]
 
 N_DOF = 8
@@ -275,3 +276,17 @@ def output_matrices(model: FullCarModel) -> tuple[np.ndarray, np.ndarray, np.nda
         Dq[:, OUT[f"road_{i + 1}"], i] = 1.0
         Df[:, OUT[f"force_{i + 1}"], i] = 1.0
     return Cx, Dq, Df
+
+
+def outputs(Cx: np.ndarray, Dq: np.ndarray, Df: np.ndarray, x: np.ndarray, q: np.ndarray,
+            f: np.ndarray) -> np.ndarray:
+    """The output equation ``y = Cx x + Dq Q + Df F``: the one place it is written.
+
+    The matrices are those of :func:`output_matrices` (or a selection of their
+    rows), with or without the leading design axis; states, road elevations and
+    forces are column vectors, so one sample or a block of samples in columns:
+    ``x`` (16,) or (..., 16, k), ``q`` and ``f`` (4,) or (..., 4, k) (m, N),
+    broadcast as matrix products do.  Returns ``y`` (n_out,) or (..., n_out, k).
+    The plant node, the ``iso_metrics`` node and the batch evaluator all call it.
+    """
+    return Cx @ x + Dq @ q + Df @ f

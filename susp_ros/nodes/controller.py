@@ -33,7 +33,7 @@ from susp_interfaces.msg import ActuatorCommand, VehicleState
 from susp_interfaces.srv import ResetEpisode
 
 from ..core import lqr as lqr_mod
-from ..core.control import LAW_PARAMS, LAWS, make_law
+from ..core.control import LAW_PARAMS, LAWS, clip_forces, force_limit, make_law
 from ..errors import SuspError
 from ..core.model import build_model
 from .common import (
@@ -81,7 +81,7 @@ class ControllerNode(SuspNode):
         self._episode: int | None = None
         self._every = 1
         self._n_steps = 0
-        self._limit = 0.0
+        self._limit: float | None = None
         self._f = np.zeros(4)
         self._sat = False
         self.lane.start()
@@ -103,7 +103,7 @@ class ControllerNode(SuspNode):
             if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
                 raise SuspError(f"controller rate {p['rate']:g} Hz does not divide the plant rate {req.plant_rate:g} Hz")
             self._every = int(round(ratio))
-            self._limit = float(p["force_limit"])
+            self._limit = force_limit(p["force_limit"])  # the parameter's 0 = no limit: None in the core
             if req.mode == "active":
                 self._law = self._build_law(p, design, vehicle)
             else:
@@ -151,12 +151,8 @@ class ControllerNode(SuspNode):
             return  # the plant holds the last command until the next update
         if self._law is None:
             return  # passive: no actuator, nothing to command
-        f = self._law.force(x[None])[0]
-        self._sat = False
-        if self._limit > 0:
-            self._sat = bool(np.any(np.abs(f) > self._limit))
-            f = np.clip(f, -self._limit, self._limit)
-        self._f = f
+        f, sat = clip_forces(self._law.force(x[None]), self._limit)
+        self._f, self._sat = f[0], bool(sat[0])
         cmd = ActuatorCommand()
         cmd.header = msg.header
         cmd.episode_id = msg.episode_id

@@ -21,7 +21,7 @@ from ..errors import SuspError
 from ..core.evaluate import BatchResult
 from ..core.iso2631 import comfort_label
 from ..core.metrics import NEEDED_OUTPUTS, EpisodeAccumulator, Limits
-from ..core.model import build_model, output_matrices
+from ..core.model import build_model, output_matrices, outputs
 from .common import (
     FLUSH_SPEC,
     TOPIC_PROGRESS,
@@ -125,7 +125,7 @@ class IsoMetricsNode(SuspNode):
         a = np.array(self._buf)
         self._buf = []
         x, q, f = a[:, :16], a[:, 16:20], a[:, 20:24]
-        y = self._cx @ x.T + self._dq @ q.T + self._df @ f.T
+        y = outputs(self._cx, self._dq, self._df, x.T, q.T, f.T)
         self._acc.update(y[None])
 
     def _publish_progress(self, msg: VehicleState) -> None:

@@ -22,9 +22,11 @@ Episode protocol (served here, action ``/run_episode``, type
 """
 from __future__ import annotations
 
+import functools
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 import scipy.linalg  # noqa: F401 - discretize() needs it at every reset: load it at start-up
@@ -37,7 +39,8 @@ from susp_interfaces.msg import ActuatorCommand, EpisodeResult, RoadInput, Vehic
 from susp_interfaces.srv import ResetEpisode
 
 from ..core.discretize import discretize_model
-from ..core.model import OUT, build_model, output_matrices
+from ..core.metrics import backward_jerk
+from ..core.model import OUT, build_model, output_matrices, outputs
 from ..core.simulate import Stepper
 from .common import (
     DESIGN_SPECS,
@@ -96,6 +99,7 @@ class _Episode:
     id: int
     mode: str
     n_steps: int
+    rate: float
     dt: float
     stepper: Stepper
     cx: np.ndarray
@@ -117,6 +121,18 @@ class _Episode:
     started: bool = False
     command_every: int = 1
     acc_prev: np.ndarray = field(default_factory=lambda: np.zeros(2))
+
+
+_F = TypeVar("_F", bound=Callable[..., Any])
+
+
+def _locked(method: _F) -> _F:
+    """The method run holding the node's lock (the lockstep lane's re-entrant lock)."""
+    @functools.wraps(method)
+    def run(self: "PlantNode", *args: Any) -> Any:
+        with self._lock:
+            return method(self, *args)
+    return run  # type: ignore[return-value]
 
 
 class PlantNode(SuspNode):
@@ -178,7 +194,7 @@ class PlantNode(SuspNode):
             goal_handle.abort()
             return result
         # the episode exists (and buffers its inputs) before the other nodes reset
-        ep = _Episode(id=ep_id, mode=mode, n_steps=n_steps, dt=1.0 / rate, stepper=Stepper(disc),
+        ep = _Episode(id=ep_id, mode=mode, n_steps=n_steps, rate=rate, dt=1.0 / rate, stepper=Stepper(disc),
                       cx=cx[0], dq=dq[0], df=df[0], design=design, duration=duration,
                       feedback_every=max(1, int(round(float(p["feedback_period"]) * rate))),
                       clock_every=max(1, int(round(float(p["clock_period"]) * rate))))
@@ -281,38 +297,30 @@ class PlantNode(SuspNode):
         return self._results.pop(ep_id, None)
 
     # ---------------------------------------------------------------- inputs
+    @_locked
     def road_callback(self, msg: RoadInput) -> None:
-        with self._lock:
-            self._road(msg)
+        got = self._input(msg, msg.elevation, "road sample", "elevation")
+        if got is not None:
+            got[0].road[int(msg.step)] = got[1]
+            self.advance()
 
-    def _road(self, msg: RoadInput) -> None:
-        self._store_road(msg)
-        self.advance()
+    @_locked
+    def command_callback(self, msg: ActuatorCommand) -> None:
+        got = self._input(msg, msg.force, "actuator command", "force")
+        if got is not None and got[0].mode == "active":
+            got[0].cmd[int(msg.step)] = got[1]
+            self.advance()
 
-    def _store_road(self, msg: RoadInput) -> None:
+    def _input(self, msg: Any, values: Any, what: str, field: str) -> tuple[_Episode, np.ndarray] | None:
+        """The current episode and a message's values, or None: another episode's, or a non-finite value (logged)."""
         ep = self._ep
         if ep is None or msg.episode_id != ep.id:
-            return
-        q = np.array(msg.elevation, dtype=float)
-        if not np.all(np.isfinite(q)):
-            self.warn_throttled("road", f"dropping road sample {msg.step} with a non-finite elevation")
-            return
-        ep.road[int(msg.step)] = q
-
-    def command_callback(self, msg: ActuatorCommand) -> None:
-        with self._lock:
-            self._command(msg)
-
-    def _command(self, msg: ActuatorCommand) -> None:
-        ep = self._ep
-        if ep is None or msg.episode_id != ep.id or ep.mode != "active":
-            return
-        f = np.array(msg.force, dtype=float)
-        if not np.all(np.isfinite(f)):
-            self.warn_throttled("cmd", f"dropping actuator command {msg.step} with a non-finite force")
-            return
-        ep.cmd[int(msg.step)] = f
-        self.advance()
+            return None
+        v = np.array(values, dtype=float)
+        if not np.all(np.isfinite(v)):
+            self.warn_throttled(what, f"dropping {what} {msg.step} with a non-finite {field}")
+            return None
+        return ep, v
 
     def result_callback(self, msg: EpisodeResult) -> None:
         self._results[int(msg.episode_id)] = msg
@@ -323,14 +331,16 @@ class PlantNode(SuspNode):
             self._results.pop(next(iter(self._results)))
 
     # ------------------------------------------------------------------ loop
+    def _running(self) -> _Episode | None:
+        """The episode being stepped, None before it starts and once it is done."""
+        ep = self._ep
+        return ep if ep is not None and ep.started and not ep.done.done() else None
+
+    @_locked
     def advance(self) -> None:
         """Integrate and publish every step whose inputs are available."""
-        with self._lock:
-            self._advance()
-
-    def _advance(self) -> None:
-        ep = self._ep
-        if ep is None or not ep.started or ep.done.done():
+        ep = self._running()
+        if ep is None:
             return
         lockstep = bool(self.get_parameter("lockstep").value)
         realtime = self._pace is not None
@@ -359,9 +369,9 @@ class PlantNode(SuspNode):
                 self._fail(ep, f"the response diverged at step {k} (non-finite state)")
                 return
             ep.q_prev = q
-            y = ep.cx @ x + ep.dq @ q + ep.df @ ep.f_prev
+            y = outputs(ep.cx, ep.dq, ep.df, x, q, ep.f_prev)
             acc = y[_ACC]
-            y[_JERK] = (acc - ep.acc_prev) / ep.dt if k > 0 else 0.0  # backward difference, as the core
+            y[_JERK] = backward_jerk(acc[:, None], ep.rate, ep.acc_prev if k > 0 else None)[:, 0]
             ep.acc_prev = acc
             t = k * ep.dt
             msg = VehicleState()
@@ -384,23 +394,17 @@ class PlantNode(SuspNode):
     def _publish_clock(self, t: float) -> None:
         self._pub_clock.publish(ClockMsg(clock=stamp(t)))
 
+    @_locked
     def _fail(self, ep: _Episode, reason: str) -> None:
-        with self._lock:
-            self._fail_locked(ep, reason)
-
-    def _fail_locked(self, ep: _Episode, reason: str) -> None:
         if not ep.done.done():
             ep.failure = reason
             self.get_logger().error(f"episode {ep.id} failed: {reason}")
             ep.done.set_result(False)
 
+    @_locked
     def watchdog_callback(self) -> None:
-        with self._lock:
-            self._watchdog_locked()
-
-    def _watchdog_locked(self) -> None:
-        ep = self._ep
-        if ep is None or not ep.started or ep.done.done():
+        ep = self._running()
+        if ep is None:
             return
         if self._goal_handle.is_cancel_requested:
             self._fail(ep, "cancelled by the client")

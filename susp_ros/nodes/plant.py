@@ -302,7 +302,7 @@ class PlantNode(SuspNode):
         got = self._input(msg, msg.elevation, "road sample", "elevation")
         if got is not None:
             got[0].road[int(msg.step)] = got[1]
-            self.advance()
+        self.advance()
 
     @_locked
     def command_callback(self, msg: ActuatorCommand) -> None:
@@ -311,14 +311,14 @@ class PlantNode(SuspNode):
             got[0].cmd[int(msg.step)] = got[1]
             self.advance()
 
-    def _input(self, msg: Any, values: Any, what: str, field: str) -> tuple[_Episode, np.ndarray] | None:
+    def _input(self, msg: Any, values: Any, what: str, quantity: str) -> tuple[_Episode, np.ndarray] | None:
         """The current episode and a message's values, or None: another episode's, or a non-finite value (logged)."""
         ep = self._ep
         if ep is None or msg.episode_id != ep.id:
             return None
         v = np.array(values, dtype=float)
         if not np.all(np.isfinite(v)):
-            self.warn_throttled(what, f"dropping {what} {msg.step} with a non-finite {field}")
+            self.warn_throttled(what, f"dropping {what} {msg.step} with a non-finite {quantity}")
             return None
         return ep, v
 

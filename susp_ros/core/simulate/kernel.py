@@ -48,37 +48,27 @@ def sos_step(sos, z, x):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True, nogil=True)
-def _signal_block(Y, ln, col, first, A, ring, pos, nt, st, jl):  # pragma: no cover - compiled
-    """Jerk and ISO 2631-1 sums of one signal over a block of ``ln`` samples; returns the ring position.
+def iso_step(a, w, jl, st, ring, pos):  # pragma: no cover - compiled
+    """One sample of the jerk and ISO 2631-1 sums of each signal (tuples, as :func:`sos_step`).
 
-    ``Y[:, col]`` the raw signal, ``A`` its Wk-weighted values; ``jl`` = [max |a[k] - a[k-1]|,
-    the last a] (``first``: the block starts the episode, so j[0] = 0); ``st`` = [sum of
-    squares, of fourth powers, peak, largest window sum, cumulative sum S] of the weighted
-    signal, ``ring`` the last ``nt`` values of S, the oldest at ``pos``.
+    ``a`` the raw signals, ``w`` their Wk-weighted values; ``jl`` = (max |a[k] - a[k-1]|,
+    the last a) per signal; ``st`` = (sum of squares, of fourth powers, peak, largest
+    window sum, cumulative sum S) per signal of the weighted values, ``ring[c]`` the last
+    ``nt`` values of S of signal c, the oldest at ``pos``.  Returns the new ``jl``, ``st``.
     """
-    prev = Y[0, col] if first else jl[1]
-    jm = jl[0]
-    for j in range(ln):
-        x = Y[j, col]
-        jm = max(jm, abs(x - prev))
-        prev = x
-    jl[0] = jm
-    jl[1] = prev
-    s2, s4, pk, wm, S = st[0], st[1], st[2], st[3], st[4]
-    for j in range(ln):
-        w = A[j]
-        pk = max(pk, abs(w))
-        x2 = w * w
-        s2 += x2
-        s4 += x2 * x2
-        S += x2
-        wm = max(wm, S - ring[pos])
-        ring[pos] = S
-        pos += 1
-        if pos == nt:
-            pos = 0
-    st[0], st[1], st[2], st[3], st[4] = s2, s4, pk, wm, S
-    return pos
+    for c in range(len(a)):
+        jl = tuple_setitem(jl, 2 * c, max(jl[2 * c], abs(a[c] - jl[2 * c + 1])))
+        jl = tuple_setitem(jl, 2 * c + 1, a[c])
+        x2 = w[c] * w[c]
+        i = 5 * c
+        S = st[i + 4] + x2
+        st = tuple_setitem(st, i, st[i] + x2)
+        st = tuple_setitem(st, i + 1, st[i + 1] + x2 * x2)
+        st = tuple_setitem(st, i + 2, max(st[i + 2], abs(w[c])))
+        st = tuple_setitem(st, i + 3, max(st[i + 3], S - ring[c, pos]))
+        st = tuple_setitem(st, i + 4, S)
+        ring[c, pos] = S
+    return jl, st
 
 
 def _episode(Dm, BmT, QQb, Qb, CaugT, DfA, nf, slot, acc_cols, jerk_slots, sos, zf0, fs, nt, n1, diverged,
@@ -118,9 +108,8 @@ def _episode(Dm, BmT, QQb, Qb, CaugT, DfA, nf, slot, acc_cols, jerk_slots, sos, 
         ring = np.zeros((2, nt))
         mx = np.zeros(r)
         zf = zf0  # filter states of the two signals
-        st = np.zeros((5, 2))  # per signal: sum2, sum4, peak, max window sum, cumulative sum
-        jl = np.zeros((2, 2))  # per signal: max |a[k] - a[k-1]|, the last a
-        A = np.empty((nb, 2))
+        st = (0.0,) * 10  # per signal: sum2, sum4, peak, max window sum, cumulative sum
+        jl = (0.0,) * 4  # per signal: max |a[k] - a[k-1]|, the last a
         pos = 0
         ok = True
         e00, e01, e10, e11 = Dm[p, 0], Dm[p, 1], Dm[p, 2], Dm[p, 3]
@@ -167,19 +156,21 @@ def _episode(Dm, BmT, QQb, Qb, CaugT, DfA, nf, slot, acc_cols, jerk_slots, sos, 
                     ok = False
             if not ok:
                 break
+            if k0 == 0:
+                jl = (0.0, Y[0, acc_cols[0]], 0.0, Y[0, acc_cols[1]])  # j[0] = 0
             for j in range(ln):
-                wk, zf = sos_step(sos, zf, (Y[j, acc_cols[0]], Y[j, acc_cols[1]]))
-                A[j, 0], A[j, 1] = wk
-            end = pos
-            for s in range(2):
-                end = _signal_block(Y, ln, acc_cols[s], k0 == 0, A[:, s], ring[s], pos, nt, st[:, s], jl[:, s])
-            pos = end
+                a = (Y[j, acc_cols[0]], Y[j, acc_cols[1]])
+                w, zf = sos_step(sos, zf, a)
+                jl, st = iso_step(a, w, jl, st, ring, pos)
+                pos += 1
+                if pos == nt:
+                    pos = 0
         for i in range(r):
             out_max[p, slot[i]] = mx[i]
         for s in range(2):
-            out_max[p, jerk_slots[s]] = jl[0, s] * fs
+            out_max[p, jerk_slots[s]] = jl[2 * s] * fs
             for k in range(4):
-                out_stats[p, 2 * k + s] = st[k, s]
+                out_stats[p, 2 * k + s] = st[5 * s + k]
         out_fin[p] = ok
         for k in range(3):
             for ci in range(nf):

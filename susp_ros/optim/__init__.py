@@ -13,9 +13,8 @@ from __future__ import annotations
 
 from ..errors import EvaluationError, TrialLogError
 from .nsga2 import OBJECTIVE_NAMES, ParetoSet, non_dominated
-from .problem import (LQR_BOUNDS, LQR_GROUPS, BatchEvaluator, EvaluateFn, SearchSpace, batch_evaluate_fn)
-from .runner import (DEFAULT_BUDGET, DEFAULT_POP_SIZE, METHODS, QUICK_BUDGET, OptResult, default_options,
-                     min_budget, run)
+from .problem import LQR_BOUNDS, LQR_GROUPS, BatchEvaluator, EvaluateFn, SearchSpace, batch_evaluate_fn
+from .runner import DEFAULT_BUDGET, DEFAULT_POP_SIZE, METHODS, QUICK_BUDGET, OptResult, default_options, min_budget, run
 from .session import ProgressInfo
 from .trial_log import TRIAL_LOG_FORMAT, TRIAL_LOG_VERSION, Trial, TrialLog, read_trial_log
 

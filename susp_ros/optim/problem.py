@@ -27,9 +27,9 @@ from typing import Any
 import numpy as np
 
 from ..core.control import LAW_PARAMS, OPT_BOUNDS
-from ..errors import DesignError, ParameterError
 from ..core.lqr import WEIGHT_GROUPS, log_weights
 from ..core.params import DESIGN_BOUNDS, DESIGN_NAMES
+from ..errors import DesignError, ParameterError
 
 __all__ = [
     "EvaluateFn",
@@ -96,6 +96,18 @@ class SearchSpace:
     def __post_init__(self) -> None:
         names = tuple(str(n) for n in self.names)
         object.__setattr__(self, "names", names)
+        self._check_names(names)
+        lo = self._vector("lower", self.lower, len(names))
+        hi = self._vector("upper", self.upper, len(names))
+        for j, n in enumerate(names):
+            self._check_bounds(j, n, lo[j], hi[j])
+        lo.setflags(write=False)
+        hi.setflags(write=False)
+        object.__setattr__(self, "lower", lo)
+        object.__setattr__(self, "upper", hi)
+
+    @staticmethod
+    def _check_names(names: tuple[str, ...]) -> None:
         if names[:len(DESIGN_NAMES)] != DESIGN_NAMES:
             raise DesignError(
                 f"a search space starts with the six design variables {DESIGN_NAMES} in this order, got {names}")
@@ -116,30 +128,26 @@ class SearchSpace:
             raise ParameterError(f"search variables repeat a controller parameter: {names}")
         if groups and ctrl:
             raise ParameterError("a search space optimises either LQR weights or a law's parameters, not both")
-        lo = self._vector("lower", self.lower, len(names))
-        hi = self._vector("upper", self.upper, len(names))
-        for j, n in enumerate(names):
-            err = DesignError if j < len(DESIGN_NAMES) else ParameterError
-            a, b = lo[j], hi[j]
-            if not (math.isfinite(a) and math.isfinite(b)):
-                raise err(f"bounds of {n!r} must be finite, got [{a!r}, {b!r}]")
-            if not a < b:
-                raise err(f"bounds of {n!r} are inverted or empty: lower {a:g} must be < upper {b:g}")
-            if j < len(DESIGN_NAMES):
-                if a <= 0:
-                    raise err(f"bounds of {n!r} must be positive (a physical stiffness or damping), "
-                              f"got lower {a:g}")
-            elif n.startswith(CTRL_PREFIX):
-                lp = _LAW_PARAM[n[len(CTRL_PREFIX):]]
-                if a < lp.lo or b > lp.hi:
-                    raise err(f"bounds of {n!r} must lie within [{lp.lo:g}, {lp.hi:g}] {lp.unit}, got [{a:g}, {b:g}]")
-            elif a < LQR_LOG_RANGE[0] or b > LQR_LOG_RANGE[1]:
-                raise err(f"bounds of {n!r} must lie within the log10 weight range "
-                          f"[{LQR_LOG_RANGE[0]:g}, {LQR_LOG_RANGE[1]:g}], got [{a:g}, {b:g}]")
-        lo.setflags(write=False)
-        hi.setflags(write=False)
-        object.__setattr__(self, "lower", lo)
-        object.__setattr__(self, "upper", hi)
+
+    @staticmethod
+    def _check_bounds(j: int, n: str, a: float, b: float) -> None:
+        """Bounds [a, b] of variable ``n``, the ``j``-th of the space."""
+        err = DesignError if j < len(DESIGN_NAMES) else ParameterError
+        if not (math.isfinite(a) and math.isfinite(b)):
+            raise err(f"bounds of {n!r} must be finite, got [{a!r}, {b!r}]")
+        if not a < b:
+            raise err(f"bounds of {n!r} are inverted or empty: lower {a:g} must be < upper {b:g}")
+        if j < len(DESIGN_NAMES):
+            if a <= 0:
+                raise err(f"bounds of {n!r} must be positive (a physical stiffness or damping), "
+                          f"got lower {a:g}")
+        elif n.startswith(CTRL_PREFIX):
+            lp = _LAW_PARAM[n[len(CTRL_PREFIX):]]
+            if a < lp.lo or b > lp.hi:
+                raise err(f"bounds of {n!r} must lie within [{lp.lo:g}, {lp.hi:g}] {lp.unit}, got [{a:g}, {b:g}]")
+        elif a < LQR_LOG_RANGE[0] or b > LQR_LOG_RANGE[1]:
+            raise err(f"bounds of {n!r} must lie within the log10 weight range "
+                      f"[{LQR_LOG_RANGE[0]:g}, {LQR_LOG_RANGE[1]:g}], got [{a:g}, {b:g}]")
 
     @staticmethod
     def _vector(what: str, v: Any, n: int) -> np.ndarray:
@@ -156,7 +164,7 @@ class SearchSpace:
     def default(cls, *, with_lqr: bool = False, lqr_groups: Sequence[str] = LQR_GROUPS,
                 lqr_bounds: tuple[float, float] | Mapping[str, tuple[float, float]] = LQR_BOUNDS,
                 design_bounds: Mapping[str, tuple[float, float]] | None = None,
-                controller: str | None = None) -> "SearchSpace":
+                controller: str | None = None) -> SearchSpace:
         """The paper's space: Table 2 bounds, optionally followed by LQR log10 weights.
 
         Parameters
@@ -202,7 +210,7 @@ class SearchSpace:
         return cls(tuple(names), np.array(lo), np.array(hi))
 
     @classmethod
-    def from_dict(cls, d: Mapping[str, Any]) -> "SearchSpace":
+    def from_dict(cls, d: Mapping[str, Any]) -> SearchSpace:
         """Inverse of :meth:`to_dict` (``{"names": [...], "lower": [...], "upper": [...]}``)."""
         try:
             return cls(tuple(d["names"]), np.asarray(d["lower"], dtype=float), np.asarray(d["upper"], dtype=float))
@@ -255,7 +263,7 @@ class SearchSpace:
         return hash((self.names, self.lower.tobytes(), self.upper.tobytes()))
 
     def __repr__(self) -> str:
-        b = ", ".join(f"{n}=[{a:g}, {c:g}]" for n, a, c in zip(self.names, self.lower, self.upper))
+        b = ", ".join(f"{n}=[{a:g}, {c:g}]" for n, a, c in zip(self.names, self.lower, self.upper, strict=True))
         return f"SearchSpace({b})"
 
     # -- vectors ------------------------------------------------------------------------------
@@ -309,7 +317,7 @@ class SearchSpace:
     def as_mapping(self, x: np.ndarray) -> dict[str, float]:
         """Name -> value of one vector."""
         x = np.asarray(x, dtype=float).reshape(-1)
-        return {n: float(v) for n, v in zip(self.names, x)}
+        return {n: float(v) for n, v in zip(self.names, x, strict=True)}
 
 
 class BatchEvaluator:
@@ -359,7 +367,7 @@ class BatchEvaluator:
             D, W = self.space.split_batch(X, np.asarray(self.cfg.lqr_log_weights, dtype=float))
             out = evaluate(D, self.cfg, lqr_log_weights=W).to_dicts()
             nd = len(DESIGN_NAMES)
-            for r, x in zip(out, X):
+            for r, x in zip(out, X, strict=True):
                 r["lqr_log_weights"] = {g: float(x[nd + k]) for k, g in enumerate(self.space.lqr_groups)}
             return out
         if self.space.law_names:

@@ -133,6 +133,44 @@ def _check_int(name: str, v: Any, lo: int) -> int:
     return int(v)
 
 
+def _check_pop_budget(method: str, pop_size: int | None, budget: int | None) -> tuple[int | None, int]:
+    """The population (None for sa-scipy) and the budget of a run, checked."""
+    if method == "sa-scipy":
+        if pop_size is not None:
+            raise ParameterError("sa-scipy evaluates one point at a time: pop_size must not be given")
+        ps: int | None = None
+    else:
+        ps = _check_int("pop_size", DEFAULT_POP_SIZE[method] if pop_size is None else pop_size, 2)
+    budget = _check_int("budget", DEFAULT_BUDGET[method] if budget is None else budget, 1)
+    need = min_budget(method, ps)
+    if budget < need:
+        what = {"sa": f"two batches of {ps} chains", "ga": f"one population of {ps}",
+                "nsga2": f"one population of {ps}"}.get(method, "one evaluation")
+        raise ParameterError(f"budget {budget} is too small for {method}: it needs at least {need} ({what})")
+    return ps, budget
+
+
+def _method_options(method: str, options: Mapping[str, Any] | None) -> dict[str, float]:
+    """The algorithm options of ``method``: its defaults updated with ``options``, checked."""
+    if method == "sa":
+        return _check_sa(options)
+    if method == "sa-scipy":
+        return _check_sa_scipy(options)
+    return check_options(options, _DEFAULTS[method], method)
+
+
+def _minimize(method: str, session: Session, seed: int, ps: int | None, opts: dict[str, float]) -> None:
+    """Run ``method``'s algorithm on ``session`` until it ends or the budget is spent."""
+    if method == "ga":
+        minimize_ga(session, seed=seed, pop_size=ps or 0, options=opts)
+    elif method == "nsga2":
+        minimize_nsga2(session, seed=seed, pop_size=ps or 0, options=opts)
+    elif method == "sa":
+        minimize_sa(session, seed=seed, chains=ps or 0, options=opts)
+    else:
+        minimize_sa_scipy(session, seed=seed, options=opts)
+
+
 def run(method: str, evaluate: EvaluateFn, space: SearchSpace | None = None, seed: int = 0,
         budget: int | None = None, *, log: TrialLog | None = None,
         progress: Callable[[ProgressInfo], None] | None = None, pop_size: int | None = None,
@@ -172,25 +210,9 @@ def run(method: str, evaluate: EvaluateFn, space: SearchSpace | None = None, see
     if not isinstance(space, SearchSpace):
         raise ParameterError(f"space must be a SearchSpace, got {type(space).__name__}")
     seed = _check_int("seed", seed, 0)
-    if method == "sa-scipy":
-        if pop_size is not None:
-            raise ParameterError("sa-scipy evaluates one point at a time: pop_size must not be given")
-        ps: int | None = None
-    else:
-        ps = _check_int("pop_size", DEFAULT_POP_SIZE[method] if pop_size is None else pop_size, 2)
-    budget = _check_int("budget", DEFAULT_BUDGET[method] if budget is None else budget, 1)
-    need = min_budget(method, ps)
-    if budget < need:
-        what = {"sa": f"two batches of {ps} chains", "ga": f"one population of {ps}",
-                "nsga2": f"one population of {ps}"}.get(method, "one evaluation")
-        raise ParameterError(f"budget {budget} is too small for {method}: it needs at least {need} ({what})")
+    ps, budget = _check_pop_budget(method, pop_size, budget)
     retries = _check_int("retries", retries, 0)
-    if method == "sa":
-        opts = _check_sa(options)
-    elif method == "sa-scipy":
-        opts = _check_sa_scipy(options)
-    else:
-        opts = check_options(options, _DEFAULTS[method], method)
+    opts = _method_options(method, options)
     if not callable(evaluate):
         raise ParameterError(f"evaluate must be callable (an EvaluateFn), got {type(evaluate).__name__}")
     if log is not None and not isinstance(log, TrialLog):
@@ -205,14 +227,7 @@ def run(method: str, evaluate: EvaluateFn, space: SearchSpace | None = None, see
     session = Session(evaluate, space, budget, method=method, log=log, logged=logged, progress=progress,
                       retries=retries, required_keys=required)
     try:
-        if method == "ga":
-            minimize_ga(session, seed=seed, pop_size=ps or 0, options=opts)
-        elif method == "nsga2":
-            minimize_nsga2(session, seed=seed, pop_size=ps or 0, options=opts)
-        elif method == "sa":
-            minimize_sa(session, seed=seed, chains=ps or 0, options=opts)
-        else:
-            minimize_sa_scipy(session, seed=seed, options=opts)
+        _minimize(method, session, seed, ps, opts)
         session.end_iteration()
     finally:
         if log is not None:

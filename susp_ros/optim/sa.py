@@ -4,18 +4,11 @@ Two methods minimise the penalised objective Y = f + alpha sum max(0, g_i)
 (the paper's eqs. 16-17) within the bounds:
 
 ``sa`` (default): M independent Metropolis chains, annealed together
-    Why a classic annealer rather than :func:`scipy.optimize.dual_annealing`:
-    our evaluator is vectorised across designs, so an EvaluateFn call with M
-    candidates costs far less than M calls with one.  In process (the core,
-    one BLAS thread) one passive design costs about 12 ms of CPU per call and
-    a batch of 40 about 230 ms, 6 ms each; through the ROS back-ends every
-    call also pays the round trip of an action (or, for ``graph``, a whole
-    episode through the node graph per call), and a batch can be shared by
-    several evaluator processes.  ``dual_annealing`` asks for its objective
-    one point at a time, so every evaluation pays the full per-call cost and
-    no batch can be spread over evaluators.  Running M chains in lock step,
-    one proposal per chain per temperature step, evaluates M proposals in
-    ONE EvaluateFn call.
+    The evaluator is vectorised across designs and a batch can be spread over
+    evaluator processes, so the M chains run in lock step: one proposal per
+    chain per temperature step, the M proposals evaluated in ONE EvaluateFn
+    call (``dual_annealing`` asks for one point at a time).  Why, with the
+    measured costs, and how the defaults were chosen: ``docs/annealing.md``.
 
     The algorithm (in the unit cube u = (x - lower) / (upper - lower)):
 
@@ -47,14 +40,9 @@ Two methods minimise the penalised objective Y = f + alpha sum max(0, g_i)
     that their median uphill step dE would be accepted with probability
     ``accept0`` (0.8), the usual initial-acceptance rule (Kirkpatrick 1984;
     Johnson et al. 1989).  Defaults: t_ratio 1e-6, step0 0.25, step_end 0.03
-    (fractions of each variable's range), move_prob 1/n_var.  They were
-    chosen on the paper problem, whose optimum lies on the bounds of a very
-    flat landscape (the objective changes by a few per cent over a whole
-    range): moving all variables at once, or ending with smaller steps or a
-    warmer final temperature, left the chains short of the bounds (for
-    example, active, 2000 evaluations, seeds 1 and 2: best 0.0244 and 0.0241
-    moving all variables against 0.0238 and 0.0237 with move_prob 1/n_var;
-    the GA reached 0.02355).
+    (fractions of each variable's range), move_prob 1/n_var (chosen on the
+    paper problem, whose optimum lies on the bounds of a very flat landscape;
+    the comparison runs are in ``docs/annealing.md``).
 
 ``sa-scipy``: :func:`scipy.optimize.dual_annealing` with ``no_local_search=True``
     Kept for comparison, one EvaluateFn call of P = 1 per point (slow).  A
@@ -67,6 +55,7 @@ Both are deterministic: one ``numpy.random.Generator`` seeded with ``seed``
 """
 from __future__ import annotations
 
+import contextlib
 import math
 from collections.abc import Mapping
 from typing import Any
@@ -205,11 +194,9 @@ def minimize_sa_scipy(session: Session, *, seed: int, options: Mapping[str, Any]
             session.end_iteration()
         return objective_of(r)
 
-    try:
-        dual_annealing(f, bounds=list(zip(lo.tolist(), hi.tolist())), maxiter=10**9,
+    with contextlib.suppress(_Stop):  # the budget is spent: the session stops dual_annealing hard
+        dual_annealing(f, bounds=list(zip(lo.tolist(), hi.tolist(), strict=True)), maxiter=10**9,
                        maxfun=session.budget, no_local_search=True, rng=int(seed),
                        initial_temp=o["initial_temp"], restart_temp_ratio=o["restart_temp_ratio"],
                        visit=o["visit"], accept=o["accept"])
-    except _Stop:
-        pass
     session.end_iteration()

@@ -21,12 +21,12 @@ from typing import Any
 import numpy as np
 
 from ..core import lqr as lqr_mod
-from ..errors import ParameterError
 from ..core.frequency import Quadrature, spectral_metrics
 from ..core.metrics import FAILED_OBJECTIVE, Limits
 from ..core.model import build_model
 from ..core.params import DESIGN_NAMES, Vehicle
 from ..core.road import ISO8608Road
+from ..errors import ParameterError
 from .problem import SearchSpace
 
 __all__ = ["SpectralEvaluator", "optimize_spectral", "SPECTRAL_METHODS"]
@@ -70,14 +70,15 @@ class SpectralEvaluator:
         X = self.space.check(X)
         D, W = self.space.split_batch(X, self.base_w)
         model = build_model(self.vehicle, D)
-        K, errors = None, [None] * len(X)
+        K = None
+        errors: list[str | None] = [None] * len(X)
         if self.mode == "active":
             K, errors = lqr_mod.lqr_gains(model.A, model.G, W, self.lqr_r)
             K = np.where(np.isnan(K), 0.0, K)
         res = spectral_metrics(model, self.road, K, quadrature=self.quadrature, limits=self.limits, mode=self.mode)
         out = res.to_dicts()
         nd = len(DESIGN_NAMES)
-        for r, x, err in zip(out, X, errors):
+        for r, x, err in zip(out, X, errors, strict=True):
             if err is not None:
                 r.update(objective=FAILED_OBJECTIVE, feasible=False, error=err)
             if self.space.with_lqr:
@@ -101,8 +102,9 @@ def optimize_spectral(method: str, mode: str, seed: int, budget: int | None, roa
     space = SearchSpace.default(with_lqr=with_lqr)
     ev = SpectralEvaluator(mode, road, vehicle, space, lqr_log_weights, lqr_r)
     tl = None
-    if resume or log:
-        tl = TrialLog(resume or log, resume=bool(resume), meta=ev.meta)
+    log_path = resume or log
+    if log_path:
+        tl = TrialLog(log_path, resume=bool(resume), meta=ev.meta)
     res = run(method, ev, space, seed=seed, budget=budget, log=tl, progress=progress,
               pop_size=None if method == "sa-scipy" else (pop_size or None))
     out = res.as_dict()

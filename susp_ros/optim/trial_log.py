@@ -157,14 +157,32 @@ def _read(p: Path, check: Callable[[dict[str, Any]], None] | None = None,
                                 "not a usable trial log")
         raise TrialLogError(f"trial log {str(p)!r} is empty: not a trial log")
 
-    def load(i: int, raw: bytes) -> Any:
-        try:
-            return json.loads(raw.decode("utf-8"))
-        except (UnicodeDecodeError, ValueError) as exc:
-            what = "is not JSON" if i > 1 else "is not JSON, so this is not a susp_ros trial log"
-            raise TrialLogError(f"trial log {str(p)!r}: line {i} {what} ({exc})") from None
+    header = _load_line(p, 1, lines[0])
+    _check_header(p, header)
+    if check is not None:
+        check(header)
+    space = header["space"]
+    try:
+        n_var = len(space["names"])
+    except (TypeError, KeyError):
+        raise TrialLogError(f"trial log {str(p)!r}: line 1: header 'space' has no 'names'") from None
+    trials: list[Trial] = []
+    for i, raw in enumerate(lines[1:], start=2):
+        trials.append(_parse_trial(p, i, raw, len(trials), n_var))
+    return header, trials, truncated, complete_len
 
-    header = load(1, lines[0])
+
+def _load_line(p: Path, i: int, raw: bytes) -> Any:
+    """Line ``i`` of trial log ``p`` as JSON."""
+    try:
+        return json.loads(raw.decode("utf-8"))
+    except (UnicodeDecodeError, ValueError) as exc:
+        what = "is not JSON" if i > 1 else "is not JSON, so this is not a susp_ros trial log"
+        raise TrialLogError(f"trial log {str(p)!r}: line {i} {what} ({exc})") from None
+
+
+def _check_header(p: Path, header: Any) -> None:
+    """Line 1 of trial log ``p``: a header of this format and version with every key."""
     if not isinstance(header, dict) or header.get("format") != TRIAL_LOG_FORMAT:
         fmt = header.get("format") if isinstance(header, dict) else None
         raise TrialLogError(f"trial log {str(p)!r}: line 1 is not a {TRIAL_LOG_FORMAT} header "
@@ -175,38 +193,32 @@ def _read(p: Path, check: Callable[[dict[str, Any]], None] | None = None,
     missing = [k for k in HEADER_KEYS if k not in header]
     if missing:
         raise TrialLogError(f"trial log {str(p)!r}: line 1: header lacks {', '.join(map(repr, missing))}")
-    if check is not None:
-        check(header)
-    space = header["space"]
-    try:
-        n_var = len(space["names"])
-    except (TypeError, KeyError):
-        raise TrialLogError(f"trial log {str(p)!r}: line 1: header 'space' has no 'names'") from None
-    trials: list[Trial] = []
-    for i, raw in enumerate(lines[1:], start=2):
-        if not raw.strip():
-            raise TrialLogError(f"trial log {str(p)!r}: line {i} is empty (corrupt log)")
-        rec = load(i, raw)
-        if not isinstance(rec, dict) or not {"index", "x", "result"} <= set(rec):
-            raise TrialLogError(f"trial log {str(p)!r}: line {i} is not a trial record "
-                                "(needs 'index', 'x' and 'result')")
-        idx = rec["index"]
-        if not isinstance(idx, int) or idx != len(trials):
-            raise TrialLogError(f"trial log {str(p)!r}: line {i}: trial index {idx!r}, expected {len(trials)} "
-                                "(trials out of order or missing)")
-        x = rec["x"]
-        if (not isinstance(x, list) or len(x) != n_var
-                or not all(isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v) for v in x)):
-            raise TrialLogError(f"trial log {str(p)!r}: line {i}: 'x' must be {n_var} finite numbers")
-        res = rec["result"]
-        obj = res.get("objective") if isinstance(res, dict) else None
-        if not isinstance(obj, int | float) or isinstance(obj, bool):
-            raise TrialLogError(f"trial log {str(p)!r}: line {i}: 'result' must be a mapping with a numeric "
-                                "'objective'")
-        batch = rec.get("batch", -1)
-        trials.append(Trial(index=idx, batch=int(batch) if isinstance(batch, int) else -1,
-                            x=np.array(x, dtype=float), result=res, line=i))
-    return header, trials, truncated, complete_len
+
+
+def _parse_trial(p: Path, i: int, raw: bytes, index: int, n_var: int) -> Trial:
+    """Line ``i`` of trial log ``p``: the trial numbered ``index`` of a space of ``n_var`` variables."""
+    if not raw.strip():
+        raise TrialLogError(f"trial log {str(p)!r}: line {i} is empty (corrupt log)")
+    rec = _load_line(p, i, raw)
+    if not isinstance(rec, dict) or not {"index", "x", "result"} <= set(rec):
+        raise TrialLogError(f"trial log {str(p)!r}: line {i} is not a trial record "
+                            "(needs 'index', 'x' and 'result')")
+    idx = rec["index"]
+    if not isinstance(idx, int) or idx != index:
+        raise TrialLogError(f"trial log {str(p)!r}: line {i}: trial index {idx!r}, expected {index} "
+                            "(trials out of order or missing)")
+    x = rec["x"]
+    if (not isinstance(x, list) or len(x) != n_var
+            or not all(isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v) for v in x)):
+        raise TrialLogError(f"trial log {str(p)!r}: line {i}: 'x' must be {n_var} finite numbers")
+    res = rec["result"]
+    obj = res.get("objective") if isinstance(res, dict) else None
+    if not isinstance(obj, int | float) or isinstance(obj, bool):
+        raise TrialLogError(f"trial log {str(p)!r}: line {i}: 'result' must be a mapping with a numeric "
+                            "'objective'")
+    batch = rec.get("batch", -1)
+    return Trial(index=idx, batch=int(batch) if isinstance(batch, int) else -1,
+                 x=np.array(x, dtype=float), result=res, line=i)
 
 
 class TrialLog:
@@ -288,7 +300,7 @@ class TrialLog:
         if self.path.exists() and not self.overwrite:
             raise TrialLogError(f"trial log {str(self.path)!r} already exists; resume it, choose another path "
                                 "or allow overwriting")
-        full["created"] = _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ")
+        full["created"] = _dt.datetime.now(_dt.UTC).strftime("%Y-%m-%dT%H:%M:%SZ")
         try:
             self._f = open(self.path, "wb")  # noqa: SIM115 - closed in close()
             self._write([full])
@@ -352,7 +364,7 @@ class TrialLog:
             finally:
                 self._f = None
 
-    def __enter__(self) -> "TrialLog":
+    def __enter__(self) -> TrialLog:
         return self
 
     def __exit__(self, *exc: Any) -> None:

@@ -51,7 +51,7 @@ class Sphere:
         self.evaluated += X.shape[0]
         f = self.f(X)
         out = []
-        for x, v in zip(X, f):
+        for x, v in zip(X, f, strict=True):
             g = np.full(17, -1.0)
             g[0] = v - 0.1
             out.append({"objective": float(v + 1e4 * max(0.0, g[0])), "feasible": bool(g[0] <= 0),

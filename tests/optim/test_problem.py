@@ -6,10 +6,10 @@ import math
 import numpy as np
 import pytest
 
-from susp_ros.errors import DesignError, ParameterError
 from susp_ros.core.evaluate import EpisodeConfig
 from susp_ros.core.lqr import WEIGHT_GROUPS, log_weights
 from susp_ros.core.params import DESIGN_BOUNDS, DESIGN_NAMES
+from susp_ros.errors import DesignError, ParameterError
 from susp_ros.optim import LQR_GROUPS, SearchSpace, batch_evaluate_fn
 
 

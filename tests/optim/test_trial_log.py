@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from conftest import Sphere
 
-from susp_ros.optim import (TRIAL_LOG_FORMAT, SearchSpace, TrialLog, TrialLogError, read_trial_log, run)
+from susp_ros.optim import TRIAL_LOG_FORMAT, SearchSpace, TrialLog, TrialLogError, read_trial_log, run
 
 RUN = dict(seed=3, budget=300)
 

@@ -17,12 +17,15 @@ from __future__ import annotations
 
 import json
 import os
+import struct
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import TracebackType
 from typing import IO, Any
 
+import zstandard
+from mcap.exceptions import McapError
 from mcap.reader import SeekingReader
 from mcap.records import Schema, Statistics
 from mcap.summary import Summary
@@ -37,14 +40,22 @@ __all__ = [
     "read_trial",
     "resolve_bag_path",
     "parse_trial",
+    "MCAP_MAGIC",
 ]
 
 #: name of the MCAP metadata record holding a trial's design, metrics and objective
 TRIAL_METADATA = "susp_trial"
 
-# what the mcap library raises on bad input: McapError, struct.error, zstandard.ZstdError, lz4 errors,
-# KeyError for a dangling id, ... -- any of them means the file is damaged
-_LOW_LEVEL = (Exception,)
+#: what the mcap library raises on damaged input, and only that (a bug elsewhere is not a damaged bag):
+#: its own McapError (bad magic, unexpected record, end of file, record over the size limit); struct.error
+#: for a record cut short; ValueError for a CRC mismatch (CRCValidationError), an unknown opcode or text that
+#: does not decode; KeyError for a message whose channel or schema id the summary lacks; zstandard.ZstdError
+#: for a garbled zstd chunk, RuntimeError for a garbled lz4 chunk (lz4.frame raises nothing more specific);
+#: OverflowError for a garbled record length too large to read; OSError for a seek outside the file.
+_DAMAGED = (McapError, struct.error, ValueError, KeyError, zstandard.ZstdError, RuntimeError, OverflowError,
+            OSError)
+#: MCAP's leading and trailing magic bytes (format version 0)
+MCAP_MAGIC = b"\x89MCAP0\r\n"
 
 
 @dataclass(frozen=True)
@@ -145,21 +156,31 @@ class BagReader:
         return BagError(f"bag {self.path}: {what}{detail}")
 
     def _open(self) -> None:
+        head = self._f.read(len(MCAP_MAGIC))
+        if not head:
+            raise BagError(f"bag {self.path} is empty (0 bytes), not an MCAP file")
+        if head != MCAP_MAGIC:
+            raise BagError(f"{self.path} is not an MCAP file: it starts with {head!r}, "
+                           f"not the MCAP magic {MCAP_MAGIC!r}")
+        self._f.seek(-len(MCAP_MAGIC), os.SEEK_END)
+        if self._f.tell() < len(MCAP_MAGIC) or self._f.read(len(MCAP_MAGIC)) != MCAP_MAGIC:
+            raise BagError(f"bag {self.path} is truncated or was not closed (no closing MCAP magic, so no "
+                           f"summary); recover its complete chunks with: susp bag recover {self.path}")
+        self._f.seek(0)
         try:
             self._reader = SeekingReader(self._f)
-        except _LOW_LEVEL:
-            raise BagError(f"{self.path} is not an MCAP file (bad magic bytes)") from None
-        try:
             header = self._reader.get_header()
+        except _DAMAGED as exc:
+            raise self._fail("is corrupt: its MCAP header record cannot be read", exc) from None
+        try:
             summary = self._reader.get_summary()
-        except _LOW_LEVEL:
-            summary = None
-            header = None
+        except _DAMAGED as exc:
+            raise self._fail("is corrupt: its footer or summary section cannot be read", exc) from None
         if summary is None:
-            raise BagError(f"bag {self.path} is truncated or was not closed (no MCAP summary); "
-                           f"recover its complete chunks with: susp bag recover {self.path}")
-        self.profile: str = header.profile if header else ""
-        self.library: str = header.library if header else ""
+            raise BagError(f"bag {self.path} has no MCAP summary section (written without one); "
+                           f"rebuild it with: susp bag recover {self.path}")
+        self.profile: str = header.profile
+        self.library: str = header.library
         self._summary: Summary = summary
         self._stats: Statistics | None = summary.statistics
         self.topics: dict[str, TopicInfo] = self._topic_infos()
@@ -236,7 +257,7 @@ class BagReader:
             yield from self._reader.iter_messages(topics=list(topics) if topics is not None else None,
                                                   starting_at=start, ending_before=end,
                                                   log_time_order=True)
-        except _LOW_LEVEL as exc:
+        except _DAMAGED as exc:
             raise self._fail("is corrupt: cannot read its messages", exc) from None
 
     def messages(self, topics: Iterable[str] | None = None, *, start: int | None = None,
@@ -265,7 +286,7 @@ class BagReader:
         try:
             return [(m.name, dict(m.metadata)) for m in self._reader.iter_metadata()
                     if name is None or m.name == name]
-        except _LOW_LEVEL as exc:
+        except _DAMAGED as exc:
             raise self._fail("is corrupt: cannot read its metadata", exc) from None
 
     def trials(self) -> list[dict[str, Any]]:

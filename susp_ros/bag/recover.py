@@ -22,12 +22,11 @@ from mcap.stream_reader import StreamReader, breakup_chunk
 
 from ..errors import BagError
 from .definitions import MessageDefinition
-from .reader import resolve_bag_path
+from .reader import MCAP_MAGIC, resolve_bag_path
 from .writer import DEFAULT_CHUNK_SIZE, BagWriter
 
 __all__ = ["recover", "RecoveryReport", "default_recovered_path"]
 
-_MAGIC = b"\x89MCAP0\r\n"
 _RECORD_HEAD = struct.Struct("<BQ")
 
 
@@ -109,7 +108,7 @@ class _Scan:
 def _records(f: IO[bytes], size: int, report: RecoveryReport) -> list[object]:
     """Complete records after the magic; sets ``report.complete`` or ``report.tail_bytes``."""
     out: list[object] = []
-    pos = len(_MAGIC)
+    pos = len(MCAP_MAGIC)
     while pos + _RECORD_HEAD.size <= size:
         f.seek(pos)
         head = f.read(_RECORD_HEAD.size)
@@ -183,8 +182,10 @@ def recover(src: str | os.PathLike[str], dst: str | os.PathLike[str] | None = No
     try:
         with open(src_p, "rb") as f:
             size = os.fstat(f.fileno()).st_size
-            if f.read(len(_MAGIC)) != _MAGIC:
-                raise BagError(f"{src_p} is not an MCAP file (bad magic bytes)")
+            head = f.read(len(MCAP_MAGIC))
+            if head != MCAP_MAGIC:
+                raise BagError(f"{src_p} is not an MCAP file: it starts with {head!r}, "
+                               f"not the MCAP magic {MCAP_MAGIC!r}")
             records = _records(f, size, report)
     except OSError as exc:
         raise BagError(f"cannot read bag {src_p}: {exc.strerror or exc}") from None

@@ -4,10 +4,11 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
-import time
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
+
+from waiting import wait_until
 
 from susp_ros.bag.process import start_recorder
 from susp_ros.rosenv import NodeProcess
@@ -80,13 +81,3 @@ def by_topic(pairs: Sequence[tuple[str, bytes]]) -> dict[str, list[bytes]]:
 def published(path: Path) -> list[tuple[str, str, bytes]]:
     """What bag_helper published: (topic, type, bytes) in publish order."""
     return [(t, ty, bytes.fromhex(h)) for t, ty, h in json.loads(path.read_text())["messages"]]
-
-
-def wait_until(pred: Any, timeout: float, what: str) -> None:
-    """Poll ``pred()`` until true; fail the test after ``timeout`` s."""
-    end = time.monotonic() + timeout
-    while not pred():
-        if time.monotonic() > end:
-            raise AssertionError(f"timed out after {timeout:g} s waiting for {what}")
-        time.sleep(0.05)
-

@@ -262,7 +262,7 @@ def test_player_waits_until_discovered_subscribers_matched(tmp_path: Path, env: 
                        "--count", str(plays * len(rows)), "--timeout", "90", log=tmp_path / "listen.log")
     try:
         wait_until(lambda: Path(str(out) + ".ready").exists(), 15, "the listener")
-        time.sleep(1.0)  # the subscriber has been running a while, as an echo would
+        time.sleep(1.0)  # not a wait: the subscriber has run a while before the player, as an echo would
         for i in range(plays):
             p = susp(env, "bag", "play", str(bag), "--rate", "2", "--topics", "/vehicle_state", timeout=60)
             assert p.returncode == 0, (i, p.stderr)
@@ -309,7 +309,7 @@ def test_player_exits_cleanly_on_sigterm(tmp_path: Path, env: dict[str, str]) ->
     pl = player(env, [str(bag), "--ros-args", "-p", "loop:=true"], log)
     # playing (not still importing, when SIGTERM would kill it before rclpy's handlers exist)
     wait_until(lambda: "playing" in log.read_text(errors="replace") or not pl.alive(), 60, "the player to start")
-    time.sleep(0.5)
+    time.sleep(0.5)  # not a wait: the scenario is a SIGTERM 0.5 s into the looping playback
     assert pl.alive()
     assert pl.stop(sig=signal.SIGTERM) == 0, (tmp_path / "player.log").read_text()
     assert "Traceback" not in (tmp_path / "player.log").read_text()

@@ -43,8 +43,10 @@ def test_sigint_always_closes_the_bag_with_sim_time(tmp_path: Path, env: dict[st
                 pub = spawn_helper(env, "mixed", str(tmp_path / "sent.json"), "--count", "300000", "--rate",
                                    "1000", "--no-result", "--no-out", log=tmp_path / "mixed.log")
             # the bag opens with the first message (the recorder's subscriptions matched the helper)
-            wait_until(lambda: "recording into" in log.read_text(errors="replace") or not rec.alive(), 60,
-                       f"recorder {i} to open its bag")
+            def bag_open(log: Path = log, rec: NodeProcess = rec) -> bool:
+                return "recording into" in log.read_text(errors="replace") or not rec.alive()
+
+            wait_until(bag_open, 60, f"recorder {i} to open its bag")
             time.sleep((i % 4) * 0.15)  # interrupt at once, or 0.15 / 0.3 / 0.45 s into the stream
             t0 = time.monotonic()
             code = rec.stop(timeout=5.0, sig=signal.SIGINT)

@@ -5,7 +5,8 @@ In a module of its own: its plant must not share the domain with another module'
 from __future__ import annotations
 
 from test_graph import _compare
-from test_ros_face import _graph_view, _wait_for
+from test_ros_face import _graph_view
+from waiting import wait_until
 
 from susp_ros.core.evaluate import EpisodeConfig, evaluate_one
 from susp_ros.core.params import PAPER_DESIGNS
@@ -21,7 +22,7 @@ def test_composed_graph_is_the_same_graph(tmp_path):
         names = [n for n, ns in node.get_node_names_and_namespaces() if ns == "/"]
         for n in ("plant", "controller", "iso_metrics", "road_profile"):
             assert names.count(n) == 1, names
-        _wait_for(lambda: {"/clock", "/vehicle_state"} <= _graph_view(node, "plant")["pub"], 15.0, "plant topics")
+        wait_until(lambda: {"/clock", "/vehicle_state"} <= _graph_view(node, "plant")["pub"], 15.0, "plant topics")
         for mode in ("passive", "active"):
             design = PAPER_DESIGNS[f"paper-ga-{mode}"]
             g.set_design(design, mode)

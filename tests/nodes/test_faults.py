@@ -11,11 +11,11 @@ import uuid
 from pathlib import Path
 
 import pytest
+from waiting import wait_until
 
 from susp_ros.core.evaluate import EpisodeConfig, evaluate_one
 from susp_ros.core.params import PAPER_DESIGNS
 from susp_ros.rosenv import NodeProcess, exe_path, ros_env
-
 
 
 def read_logs(d: Path) -> str:
@@ -64,7 +64,8 @@ def test_signal_stops_every_node_within_2s_with_code_0(tmp_path, sig):
     procs = {n: NodeProcess(n, [], env, tmp_path / f"{n}.log") for n in GRAPH}
     try:
         _wait_services(["road_profile", "controller", "iso_metrics"])
-        time.sleep(0.5)
+        wait_until(lambda: "plant ready" in (tmp_path / "plant.log").read_text(errors="replace"), 60,
+                   "the plant to be ready")
         t0 = time.monotonic()
         for p in procs.values():
             os.kill(p.pid, sig)
@@ -80,8 +81,7 @@ def test_signal_stops_every_node_within_2s_with_code_0(tmp_path, sig):
             p.stop(timeout=2)
     assert all(c == 0 for c in codes.values()), (codes, read_logs(tmp_path))
     assert elapsed < 2.0
-    time.sleep(0.2)
-    assert _pids_with_marker(marker) == [], "orphan processes left behind"
+    wait_until(lambda: _pids_with_marker(marker) == [], 5.0, "the node processes to be gone (orphans left behind)")
 
 
 def test_controller_death_fails_the_episode_with_a_reason(tmp_path):

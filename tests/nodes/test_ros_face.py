@@ -8,14 +8,13 @@ batch evaluator (an implementation independent of the node graph).
 from __future__ import annotations
 
 import dataclasses
-import time
 
 import pytest
+from test_graph import _compare
+from waiting import wait_until
 
 from susp_ros.core.evaluate import EpisodeConfig, evaluate_one
 from susp_ros.core.params import PAPER_DESIGNS, Design, Vehicle
-
-from test_graph import _compare
 
 
 def _graph_view(node, name: str, ns: str = "/") -> dict[str, set[str]]:
@@ -30,14 +29,6 @@ def _graph_view(node, name: str, ns: str = "/") -> dict[str, set[str]]:
     }
 
 
-def _wait_for(cond, timeout: float = 10.0, what: str = "") -> None:
-    t0 = time.monotonic()
-    while not cond():
-        if time.monotonic() - t0 > timeout:
-            raise AssertionError(f"timed out waiting for {what}")
-        time.sleep(0.05)
-
-
 def test_nodes_own_their_topics(graph):
     """Every publisher, subscription, service and action belongs to the node of the README's table."""
     node = graph._node
@@ -46,7 +37,7 @@ def test_nodes_own_their_topics(graph):
     def names():
         return [n for n, ns in node.get_node_names_and_namespaces() if ns == "/"]
 
-    _wait_for(lambda: graph_nodes <= set(names()), 30.0, "the graph's nodes")
+    wait_until(lambda: graph_nodes <= set(names()), 30.0, "the graph's nodes")
     names = names()
     for n in ("plant", "controller", "iso_metrics", "road_profile"):
         assert names.count(n) == 1, (n, names)
@@ -61,7 +52,7 @@ def test_nodes_own_their_topics(graph):
     }
     for name, kinds in want.items():  # endpoints are discovered a little after their node
         for kind, topics in kinds.items():
-            _wait_for(lambda n=name, k=kind, t=topics: t <= _graph_view(node, n)[k], 15.0,
+            wait_until(lambda n=name, k=kind, t=topics: t <= _graph_view(node, n)[k], 15.0,
                       f"{name} to own {kind} {sorted(topics)} (has {sorted(_graph_view(node, name)[kind])})")
 
 def test_node_remap_gives_each_name_once(tmp_path):
@@ -84,14 +75,15 @@ def test_node_remap_gives_each_name_once(tmp_path):
         def names():
             return [n for n, _ in node.get_node_names_and_namespaces()]
 
-        _wait_for(lambda: want <= set(names()), 30.0, "the renamed nodes")
-        _wait_for(lambda: "/vehicle_state" in _graph_view(node, "plant_renamed")["pub"], 10.0, "plant topics")
+        wait_until(lambda: want <= set(names()), 30.0, "the renamed nodes")
+        wait_until(lambda: "/vehicle_state" in _graph_view(node, "plant_renamed")["pub"], 10.0, "plant topics")
         ours = [n for n in names() if n.startswith(("plant", "controller", "iso_metrics"))]
         for n in want:
             assert ours.count(n) == 1, ours
-        for name, kind, topic in (("plant_renamed", "pub", "/clock"), ("controller_renamed", "pub", "/actuator_command"),
+        for name, kind, topic in (("plant_renamed", "pub", "/clock"),
+                                  ("controller_renamed", "pub", "/actuator_command"),
                                   ("iso_metrics_renamed", "sub", "/vehicle_state")):
-            _wait_for(lambda n=name, k=kind, t=topic: t in _graph_view(node, n)[k], 15.0, f"{name} {kind} {topic}")
+            wait_until(lambda n=name, k=kind, t=topic: t in _graph_view(node, n)[k], 15.0, f"{name} {kind} {topic}")
     finally:
         for p in procs:
             assert p.stop(5.0) == 0
@@ -182,7 +174,7 @@ def test_graph_holds_the_best_design_after_a_graph_optimisation(graph, tmp_path)
                                     "-p", "budget:=6", "-p", "pop_size:=3", "-p", "episode_duration:=0.5",
                                     "-p", f"result_file:={out}", "-p", f"trial_log:={log}"],
                       graph.env, tmp_path / "optimizer.log")
-    _wait_for(lambda: not opt.alive(), 120.0, "the optimizer to finish")
+    wait_until(lambda: not opt.alive(), 120.0, "the optimizer to finish")
     code = opt.stop(5.0)
     assert code == 0, (tmp_path / "optimizer.log").read_text()[-2000:]
     summary = json.loads(out.read_text())

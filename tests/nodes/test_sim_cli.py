@@ -6,9 +6,11 @@ import os
 import signal
 import subprocess
 import sys
-import time
 import uuid
 from pathlib import Path
+
+import pytest
+from waiting import wait_until
 
 from susp_ros.rosenv import ros_env
 
@@ -30,6 +32,7 @@ def _pids_with(marker: str) -> list[int]:
     return out
 
 
+@pytest.mark.timeout(600)  # susp sim may take 300 s, susp eval 120 s
 def test_sim_json_has_the_eval_keys_and_values():
     sim = _susp("sim", "--design", "paper-sa-active", "--duration", "2", "--json")
     out, err = sim.communicate(timeout=300)
@@ -47,19 +50,25 @@ def test_ctrl_c_stops_every_process(tmp_path):
     marker = uuid.uuid4().hex
     env = ros_env()
     env["SUSP_TEST_MARK"] = marker
-    sim = _susp("sim", "--design", "paper-ga-active", "--duration", "60", "--log-dir", str(tmp_path), env=env,
-                start_new_session=True)
-    # wait until the episode runs (the plant logs are written once the graph is up)
-    t0 = time.monotonic()
-    while time.monotonic() - t0 < 120:
-        log = tmp_path / "plant.log"
-        if log.exists() and "plant ready" in log.read_text(errors="replace") and len(_pids_with(marker)) >= 5:
-            break
-        time.sleep(0.2)
-    time.sleep(2.0)
-    os.killpg(sim.pid, signal.SIGINT)  # what a terminal's Ctrl-C does: the whole foreground group
-    out, err = sim.communicate(timeout=30)
+    err_log = tmp_path / "susp_sim.err"
+    with open(err_log, "w") as err_f:
+        sim = subprocess.Popen([sys.executable, "-m", "susp_ros.cli", "sim", "--design", "paper-ga-active",
+                                "--duration", "60", "--log-dir", str(tmp_path)], env=env, stdout=subprocess.PIPE,
+                               stderr=err_f, text=True, start_new_session=True)
+
+    def episode_runs() -> bool:  # susp sim prints a progress line per feedback of the running episode
+        return sim.poll() is not None or ("%  t = " in err_log.read_text(errors="replace")
+                                          and len(_pids_with(marker)) >= 5)
+
+    try:
+        wait_until(episode_runs, 120, "the episode to run (a progress line of susp sim, its node processes)")
+        assert sim.poll() is None, err_log.read_text()
+        os.killpg(sim.pid, signal.SIGINT)  # what a terminal's Ctrl-C does: the whole foreground group
+        sim.communicate(timeout=30)
+    finally:
+        if sim.poll() is None:
+            os.killpg(sim.pid, signal.SIGKILL)
+    err = err_log.read_text()
     assert sim.returncode in (0, 130), err
     assert "Traceback" not in err, err
-    time.sleep(0.5)
-    assert _pids_with(marker) == [], "processes left behind after Ctrl-C"
+    wait_until(lambda: _pids_with(marker) == [], 5.0, "every process to end after Ctrl-C (processes left behind)")

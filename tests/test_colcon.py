@@ -21,6 +21,8 @@ from susp_ros.rosenv import ros_env
 ROOT = Path(__file__).resolve().parent.parent
 VENV = Path(sys.prefix)
 COLCON_PATHS = ["--base-paths", "src/susp_ros", "src/susp_ros/msg_defs"]
+# the module's first test carries the colcon build of its workspace fixture (up to 900 s)
+pytestmark = pytest.mark.timeout(1200)
 
 
 def _nodes() -> list[str]:

@@ -73,6 +73,7 @@ def _inputs_fingerprint() -> str:
     return h.hexdigest()
 
 
+@pytest.mark.timeout(2400)  # up to three pairs of make setup runs; the first of a pair may install (1800 s)
 def test_second_make_setup_is_fast_and_does_nothing():
     if VENV.resolve() != (ROOT / ".venv").resolve():
         pytest.skip(f"tests do not run in {ROOT / '.venv'} (make setup's venv)")

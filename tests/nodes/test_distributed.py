@@ -180,6 +180,7 @@ def _optimize_on(host: str, env: dict[str, str], log: Path, budget: int, extra: 
                             env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
+@pytest.mark.timeout(600)  # its optimisation may take 300 s
 def test_remote_evaluators_only_give_the_local_result(hosts, tmp_path):
     a, b = hosts
     ref_log, log = tmp_path / "ref.jsonl", tmp_path / "remote.jsonl"
@@ -200,6 +201,7 @@ def test_remote_evaluators_only_give_the_local_result(hosts, tmp_path):
     assert "Traceback" not in (tmp_path / "h2.log").read_text()
 
 
+@pytest.mark.timeout(600)  # its optimisation may take 300 s
 def test_remote_evaluator_killed_mid_run_is_survived(hosts, tmp_path):
     a, b = hosts
     ref_log, log = tmp_path / "ref.jsonl", tmp_path / "remote.jsonl"

@@ -5,11 +5,14 @@ import json
 import subprocess
 import sys
 
+import pytest
+
 from susp_ros.core.params import DESIGN_BOUNDS, DESIGN_NAMES
 from susp_ros.optim import read_trial_log
 from susp_ros.rosenv import ros_env
 
 
+@pytest.mark.timeout(600)  # its susp optimize may take 300 s
 def test_custom_bounds_reach_the_optimizer_node(tmp_path):
     log = tmp_path / "trials.jsonl"
     p = subprocess.run([sys.executable, "-m", "susp_ros.cli", "optimize", "--method", "ga", "--seed", "4",

@@ -49,6 +49,7 @@ def test_same_seed_same_result_and_progress_is_published(tmp_path):
     assert all(b[2] <= a[2] for a, b in zip(seen, seen[1:])), "best objective must not increase"
 
 
+@pytest.mark.timeout(900)  # two optimisations, the resumed one may take 300 s
 def test_killed_run_resumes_to_the_uninterrupted_result(tmp_path):
     ref = optimize("ga", "passive", 5, 200, pop_size=20, duration=2.0, log=str(tmp_path / "ref.jsonl"))
     log = tmp_path / "killed.jsonl"
@@ -92,6 +93,7 @@ def test_budget_too_small_is_refused_before_anything_starts():
     assert p.returncode != 0 and "budget" in err and "Traceback" not in err
 
 
+@pytest.mark.timeout(600)  # its optimisation may take 300 s
 def test_evaluator_death_is_survived_with_the_other_evaluator(tmp_path):
     marker = uuid.uuid4().hex
     env = ros_env()

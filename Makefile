@@ -8,9 +8,9 @@ setup:
 	@bash scripts/setup.sh
 
 # ruff (rules and per-file exceptions in pyproject.toml) over the tree, mypy over the typed packages
+# (both run, so one run shows every finding; either failing fails the target)
 lint: setup
-	@$(VENV)/bin/ruff check .
-	@$(VENV)/bin/mypy
+	@rc=0; $(VENV)/bin/ruff check . || rc=1; $(VENV)/bin/mypy || rc=1; exit $$rc
 
 test: setup
 	@bash scripts/run_tests.sh $(PYTEST_ARGS)

@@ -33,6 +33,11 @@ NODES = {
     "graph_container": "susp_ros.nodes.container",
 }
 
+def _read(path):
+    with open(path) as f:
+        return f.read()
+
+
 LAUNCHER = '''#!/usr/bin/env python3
 """ROS 2 executable {exe!r} of package susp_ros (runs {module}.main)."""
 import os
@@ -66,7 +71,7 @@ def _write_launchers(out_dir: str) -> list[str]:
     for exe, module in NODES.items():
         path = os.path.join(out_dir, exe)
         text = LAUNCHER.format(exe=exe, module=module)
-        if not os.path.exists(path) or open(path).read() != text:
+        if not os.path.exists(path) or _read(path) != text:
             with open(path, "w") as f:
                 f.write(text)
         os.chmod(path, os.stat(path).st_mode | stat.S_IXUSR | stat.S_IXGRP | stat.S_IXOTH)

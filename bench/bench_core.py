@@ -144,7 +144,7 @@ class StageTimer:
         self._saved.append((owner, name, fn))
         setattr(owner, name, wrapped)
 
-    def __enter__(self) -> "StageTimer":
+    def __enter__(self) -> StageTimer:
         self._wrap(ev, "discretize", "discretize")
         self._wrap(lqr_mod, "lqr_gains", "lqr")
         self._wrap(ev, "modal_response", "modal simulation + outputs")
@@ -185,7 +185,7 @@ def time_evaluator(x: np.ndarray, cfg: ev.EpisodeConfig, repeats: int) -> tuple[
 
 def machine_line(args: argparse.Namespace) -> str:
     try:
-        load = "%.2f %.2f %.2f" % os.getloadavg()
+        load = " ".join(f"{x:.2f}" for x in os.getloadavg())
     except OSError:
         load = "n/a"
     threads = {v: os.environ.get(v) for v in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS") if os.environ.get(v)}

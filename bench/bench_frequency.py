@@ -70,10 +70,10 @@ def main(argv: list[str] | None = None) -> int:
         X = lo + rng.random((P, 6)) * (hi - lo)
         m = build_model(v, X)
         for th in (1, 2):
-            w, c = timed(lambda: fq.spectral_metrics(build_model(v, X), road, threads=th), P)
+            w, c = timed(lambda X=X, th=th: fq.spectral_metrics(build_model(v, X), road, threads=th), P)
             print(f"| spectral, {th} thread{'s' if th > 1 else ''} | passive | {P} | {w:.0f} | {c:.0f} |", flush=True)
         K = lqr.lqr_gains(m.A, m.G, lqr.log_weights())[0]
-        w, c = timed(lambda: fq.spectral_metrics(build_model(v, X), road, K, threads=2), P)
+        w, c = timed(lambda X=X, K=K: fq.spectral_metrics(build_model(v, X), road, K, threads=2), P)
         print(f"| spectral, 2 threads | active, given gains K | {P} | {w:.0f} | {c:.0f} |", flush=True)
     P = min(200, max(sizes))
     X = lo + rng.random((P, 6)) * (hi - lo)
@@ -83,7 +83,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"| spectral + LQR design per candidate | active | {P} | {w:.0f} | {c:.0f} |", flush=True)
     for mode, n in (("passive", P), ("active", min(P, 50))):
         cfg = EpisodeConfig(road=road, duration=10.0, mode=mode)
-        w, c = timed(lambda: evaluate(X[:n], cfg), n)
+        w, c = timed(lambda n=n, cfg=cfg: evaluate(X[:n], cfg), n)
         print(f"| time domain, 10 s episode at 1 kHz | {mode} | {n} | {w:.0f} | {c:.0f} |", flush=True)
     # what one 10 s time-domain episode is worth: spread of seat_wrms^2 over road realisations
     d = X[:1]

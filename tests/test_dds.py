@@ -256,7 +256,8 @@ def test_custom_messages_cross_processes_intact(scripts: Path):
     received, ready, sent, stop = (scripts / n for n in ("received.json", "ready", "sent.json", "stop"))
     t0 = time.monotonic()
     deadline = t0 + TOTAL_TIMEOUT
-    logs = {n: open(scripts / f"{n}.log", "w") for n in ("subscriber", "publisher")}
+    # the logs outlive this statement: the child processes write them; closed in the finally below
+    logs = {n: open(scripts / f"{n}.log", "w") for n in ("subscriber", "publisher")}  # noqa: SIM115
     procs: dict[str, subprocess.Popen] = {}
     try:
         procs["subscriber"] = subprocess.Popen(

@@ -106,7 +106,8 @@ EVAL_REFUSED = [
      ("lqr.r = 0.0", "[1e-12, 1e+12]")),
     ("lqr r string", lambda t: ["--mode", "active", "--params-file", _yaml(t, "l.yaml", "lqr.r: big")],
      ("lqr.r = 'big'", "must be a number")),
-    ("lqr weight absurd", lambda t: ["--mode", "active", "--params-file", _yaml(t, "l.yaml", "lqr.log_weight.seat_disp: 40")],
+    ("lqr weight absurd",
+     lambda t: ["--mode", "active", "--params-file", _yaml(t, "l.yaml", "lqr.log_weight.seat_disp: 40")],
      ("lqr.log_weight.seat_disp = 40", "[-6, 16]")),
     ("lqr unknown", lambda t: ["--mode", "active", "--params-file", _yaml(t, "l.yaml", "lqr.q: 1")], ("'lqr.q'",)),
     ("params file missing", lambda t: ["--params-file", "/no/such.yaml"], ("/no/such.yaml",)),
@@ -229,8 +230,8 @@ SAME_WORDS = [
 
 @pytest.mark.parametrize("name, value", SAME_WORDS)
 def test_nodes_refuse_with_the_words_of_susp_eval(tmp_path, capsys, name, value):
-    from susp_ros.nodes.schemas import DESIGN_SPECS, LQR_SPECS, VEHICLE_SPECS
     from susp_ros.nodes.road_profile import SPECS as ROAD_SPECS
+    from susp_ros.nodes.schemas import DESIGN_SPECS, LQR_SPECS, VEHICLE_SPECS
 
     spec = {s.name: s for s in VEHICLE_SPECS + DESIGN_SPECS + LQR_SPECS + ROAD_SPECS}[name]
     node_reason = spec.check(value)

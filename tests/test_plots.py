@@ -189,5 +189,6 @@ def test_comparison_section_of_the_report_marks_parameters_at_a_bound():
                       "hybrid": {"n_evals": 800, "wall_time_s": 1.0, "best_objective": 0.07,
                                  "params": {"c_sky": 5000.0, "c_gnd": 2500.0, "alpha": 0.5}}}}
     text = "\n".join(_comparison_lines(comp))
-    assert "| skyhook (optimised) | c_sky 9995 | paper road | 0.1000 | 0.3000 | 0.0100 | 0.200 | 40 | 50 | 10.0 |" in text
+    assert ("| skyhook (optimised) | c_sky 9995 | paper road | 0.1000 | 0.3000 | 0.0100 | 0.200 | 40 | 50 | 10.0 |"
+            in text)
     assert "| skyhook | 800 | 1.0 | 0.07 | c_sky |" in text and "| hybrid | 800 | 1.0 | 0.07 | - |" in text

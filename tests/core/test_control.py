@@ -17,11 +17,11 @@ import pytest
 
 from susp_ros.core import evaluate as ev
 from susp_ros.core.control import LAWS, law_params, make_law, plant_designs
-from susp_ros.errors import ParameterError
 from susp_ros.core.evaluate import EpisodeConfig, evaluate, time_histories
 from susp_ros.core.model import build_model
 from susp_ros.core.params import PAPER_DESIGNS, Design, Vehicle
 from susp_ros.core.road import make_road
+from susp_ros.errors import ParameterError
 
 DESIGN = PAPER_DESIGNS["paper-ga-passive"]
 V = Vehicle()
@@ -254,12 +254,13 @@ def test_search_space_with_a_law_and_the_batch_evaluator():
 
     space = SearchSpace.default(controller="hybrid")
     assert space.names[6:] == ("ctrl.c_sky", "ctrl.c_gnd", "ctrl.alpha")
-    assert [(a, b) for a, b in zip(space.lower[6:], space.upper[6:])] == list(OPT_BOUNDS["hybrid"].values())
+    bounds = [(a, b) for a, b in zip(space.lower[6:], space.upper[6:], strict=True)]
+    assert bounds == list(OPT_BOUNDS["hybrid"].values())
     assert not space.with_lqr and space.law_names == ("c_sky", "c_gnd", "alpha")
     X = np.array([[*DESIGN.as_array(), 3000.0, 800.0, 0.25], [*DESIGN.as_array(), 500.0, 2000.0, 0.9]])
     cfg = EpisodeConfig(mode="active", controller="hybrid", duration=1.0)
     out = BatchEvaluator("active", cfg, space)(X)
-    for x, r in zip(X, out):
+    for x, r in zip(X, out, strict=True):
         assert r["controller"] == {"name": "hybrid", "params": {"c_sky": x[6], "c_gnd": x[7], "alpha": x[8]}}
         one = evaluate([DESIGN], cfg.replace(controller_params=(("c_sky", x[6]), ("c_gnd", x[7]),
                                                                 ("alpha", x[8])))).one(0)

@@ -11,12 +11,12 @@ import scipy.linalg
 from scipy.integrate import solve_ivp
 
 from susp_ros.core.discretize import discretize
-from susp_ros.errors import ParameterError
 from susp_ros.core.lqr import log_weights, lqr_gain
 from susp_ros.core.model import build_model
 from susp_ros.core.params import PAPER_DESIGNS, Vehicle
 from susp_ros.core.road import PaperDoubleDepression, sample_road
 from susp_ros.core.simulate import Stepper
+from susp_ros.errors import ParameterError
 
 VEH = Vehicle()
 FS = 1000.0
@@ -124,7 +124,7 @@ def test_foh_exact_for_ramp_road(model):
     xd = run_stepper(disc, q, x0=x0)
     for p in range(model.size):
         A = model.A[p]
-        sol = solve_ivp(lambda tt, xx: A @ xx + model.B @ (offset + tt * rates), (0.0, t[-1]), x0[p],
+        sol = solve_ivp(lambda tt, xx, A=A: A @ xx + model.B @ (offset + tt * rates), (0.0, t[-1]), x0[p],
                         t_eval=t, **ODE)
         xc = sol.y.T
         np.testing.assert_allclose(xd[:, p], xc, rtol=0, atol=1e-10 * np.abs(xc).max())
@@ -157,7 +157,7 @@ def test_zoh_exact_for_constant_force(model):
     xd = run_stepper(disc, np.zeros((n + 1, 4)), f=f)
     for p in range(P):
         A = model.A[p]
-        sol = solve_ivp(lambda tt, xx: A @ xx + model.G @ F, (0.0, t[-1]), np.zeros(16), t_eval=t, **ODE)
+        sol = solve_ivp(lambda tt, xx, A=A: A @ xx + model.G @ F, (0.0, t[-1]), np.zeros(16), t_eval=t, **ODE)
         xc = sol.y.T
         # exact up to the solver's own tolerance (worst element ~1.1e-10 of the max)
         np.testing.assert_allclose(xd[:, p], xc, rtol=0, atol=1e-9 * np.abs(xc).max())

@@ -15,7 +15,6 @@ from scipy.signal import sosfreqz
 
 from susp_ros.config import road_from_flat
 from susp_ros.core.discretize import discretize, discretize_model
-from susp_ros.errors import ConfigError, DesignError, ParameterError
 from susp_ros.core.evaluate import EpisodeConfig, evaluate, evaluate_one
 from susp_ros.core.iso2631 import analog_response, weighting_sos
 from susp_ros.core.metrics import FAILED_OBJECTIVE, static_wheel_loads
@@ -24,6 +23,7 @@ from susp_ros.core.params import DESIGN_BOUNDS, DESIGN_NAMES, PAPER_DESIGNS, Des
 from susp_ros.core.road import Bump, MeasuredRoad, PaperDoubleDepression, Pothole, Step, sample_road
 from susp_ros.core.rules import reason
 from susp_ros.core.simulate import Controller, stepper_response
+from susp_ros.errors import ConfigError, DesignError, ParameterError
 
 G0 = 9.80665
 D = PAPER_DESIGNS["paper-ga-passive"]
@@ -96,7 +96,7 @@ def test_csv_keys_take_effect(tmp_path):
     f = tmp_path / "r.csv"
     x = np.linspace(0.0, 30.0, 31)
     z = 0.02 * np.sin(x / 3.0)
-    f.write_text("x,z\n" + "".join(f"{a},{b}\n" for a, b in zip(x, z)))
+    f.write_text("x,z\n" + "".join(f"{a},{b}\n" for a, b in zip(x, z, strict=True)))
     base = {"road.type": "csv", "road.csv.path": str(f), "road.csv.speed": 10.0}
     r0 = road_from_flat(base, 1.524, 1.156)
     r1 = road_from_flat({**base, "road.csv.method": "linear", "road.csv.outside": "hold",
@@ -262,11 +262,11 @@ def test_absurd_design_fails_alone_in_a_population():
 def test_extreme_designs_within_the_hard_limits_evaluate_without_exception():
     lo = np.full(6, 1e-3)
     hi = np.array([float(reason("design." + n, 0.0).split("(0, ")[1].split("]")[0]) for n in DESIGN_NAMES])
-    X = np.array(list(itertools.product(*zip(lo, hi))))
+    X = np.array(list(itertools.product(*zip(lo, hi, strict=True))))
     for mode in ("passive", "active"):
         r = evaluate(X, EpisodeConfig(mode=mode, duration=1.0))
         assert np.all(np.isfinite(r.metrics["objective"]))
-        assert not any(f for e, f in zip(r.errors, r.metrics["feasible"]) if e is not None)
+        assert not any(f for e, f in zip(r.errors, r.metrics["feasible"], strict=True) if e is not None)
 
 
 def test_non_finite_design_still_refuses_the_call():

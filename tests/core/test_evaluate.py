@@ -14,13 +14,27 @@ import numpy as np
 import pytest
 
 from susp_ros.core import lqr as lqr_mod
-from susp_ros.errors import ConfigError, DesignError, LQRDesignError, ParameterError
-from susp_ros.core.evaluate import (RESULT_KEYS, EpisodeConfig, evaluate, evaluate_one, metrics_from_states,
-                                    time_histories)
+from susp_ros.core.evaluate import (
+    RESULT_KEYS,
+    EpisodeConfig,
+    evaluate,
+    evaluate_one,
+    metrics_from_states,
+    time_histories,
+)
 from susp_ros.core.metrics import FAILED_OBJECTIVE, G_COUNT, Limits, constraints, objective
 from susp_ros.core.model import build_model
-from susp_ros.core.params import (DESIGN_BOUNDS, DESIGN_NAMES, PAPER_DESIGNS, Design, Vehicle, check_bounds,
-                                  design_matrix, load_design)
+from susp_ros.core.params import (
+    DESIGN_BOUNDS,
+    DESIGN_NAMES,
+    PAPER_DESIGNS,
+    Design,
+    Vehicle,
+    check_bounds,
+    design_matrix,
+    load_design,
+)
+from susp_ros.errors import ConfigError, DesignError, LQRDesignError, ParameterError
 
 ROOT = Path(__file__).resolve().parents[2]
 LO = np.array([DESIGN_BOUNDS[n][0] for n in DESIGN_NAMES])

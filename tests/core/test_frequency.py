@@ -20,13 +20,13 @@ from scipy import signal, stats
 from susp_ros.core import frequency as fq
 from susp_ros.core import lqr
 from susp_ros.core.discretize import discretize
-from susp_ros.errors import ParameterError
 from susp_ros.core.evaluate import EpisodeConfig, evaluate, time_histories
 from susp_ros.core.metrics import FAILED_OBJECTIVE, Limits
 from susp_ros.core.model import OUT, build_model, output_matrices
 from susp_ros.core.params import DESIGN_BOUNDS, DESIGN_NAMES, PAPER_DESIGNS, Design, Vehicle
 from susp_ros.core.road import ISO8608Road, Road, sample_road
 from susp_ros.core.simulate import modal_response
+from susp_ros.errors import ParameterError
 
 V = Vehicle()
 GP = PAPER_DESIGNS["paper-ga-passive"]

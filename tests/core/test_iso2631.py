@@ -97,7 +97,7 @@ def test_analog_matches_iso2631_table_at_nominal_frequencies(name: str) -> None:
     # one unit of the last printed digit (rounding 0.5 unit + 0.5 unit slack).
     nominal, _, value, unit = _table(name)
     dev = np.abs(_formula_x1000(name, nominal) - value) / unit
-    assert dev.max() <= 1.0, dict(zip(nominal[dev > 1.0], dev[dev > 1.0]))
+    assert dev.max() <= 1.0, dict(zip(nominal[dev > 1.0], dev[dev > 1.0], strict=True))
 
 
 def test_wd_10hz_table_misprint_not_reproduced() -> None:

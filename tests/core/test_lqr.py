@@ -5,10 +5,10 @@ import numpy as np
 import pytest
 import scipy.linalg
 
-from susp_ros.errors import LQRDesignError, ParameterError
 from susp_ros.core.lqr import DEFAULT_LOG_WEIGHTS, WEIGHT_GROUPS, log_weights, lqr_gain, lqr_gains
 from susp_ros.core.model import N_STATE, build_model
 from susp_ros.core.params import PAPER_DESIGNS, Vehicle
+from susp_ros.errors import LQRDesignError, ParameterError
 
 VEH = Vehicle()
 

@@ -28,7 +28,7 @@ HI = np.array([DESIGN_BOUNDS[n][1] for n in DESIGN_NAMES])
 
 def box_designs(n_random: int = 200, seed: int = 1) -> np.ndarray:
     """The 64 corners of the Table 2 box plus ``n_random`` uniform random designs."""
-    corners = np.array(list(itertools.product(*zip(LO, HI))))
+    corners = np.array(list(itertools.product(*zip(LO, HI, strict=True))))
     rnd = LO + (HI - LO) * np.random.default_rng(seed).random((n_random, len(DESIGN_NAMES)))
     return np.vstack([corners, rnd])
 

@@ -57,4 +57,4 @@ def test_core_sources_name_no_ros_package():
             s = line.strip()
             if s.startswith(("import ", "from ")):
                 mod = s.split()[1].lstrip(".")
-                assert not mod.split(".")[0] in ROS_PREFIXES, f"{path.name}:{n}: {s}"
+                assert mod.split(".")[0] not in ROS_PREFIXES, f"{path.name}:{n}: {s}"

@@ -6,11 +6,21 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from susp_ros.errors import ConfigError, ParameterError
 from susp_ros.core.lqr import DEFAULT_LOG_WEIGHTS, log_weights
-from susp_ros.core.params import (DESIGN_BOUNDS, DESIGN_NAMES, PAPER_DESIGNS, PAPER_TABLE3, Design, Vehicle,
-                                  check_bounds, design_matrix, load_design, load_params_file,
-                                  vehicle_from_mapping)
+from susp_ros.core.params import (
+    DESIGN_BOUNDS,
+    DESIGN_NAMES,
+    PAPER_DESIGNS,
+    PAPER_TABLE3,
+    Design,
+    Vehicle,
+    check_bounds,
+    design_matrix,
+    load_design,
+    load_params_file,
+    vehicle_from_mapping,
+)
+from susp_ros.errors import ConfigError, ParameterError
 
 ROOT = Path(__file__).resolve().parents[2]
 CONFIG = ROOT / "config"

@@ -17,7 +17,6 @@ import numpy as np
 import pytest
 from scipy.signal import welch
 
-from susp_ros.errors import ConfigError, RoadFileError
 from susp_ros.core.road import (
     Bump,
     ISO8608Road,
@@ -29,6 +28,7 @@ from susp_ros.core.road import (
     make_road,
     sample_road,
 )
+from susp_ros.errors import ConfigError, RoadFileError
 
 FL, RL, FR, RR = 0, 1, 2, 3
 H, LAM, V = 0.05, 20.0, 20.0
@@ -231,7 +231,7 @@ def test_iso8608_class_c_is_256e_6_at_n0_per_cycle_per_metre() -> None:
     fit = np.polyfit(np.log(n[band]), np.log(p[band]), 1)
     gd_n0 = math.exp(np.polyval(fit, math.log(0.1)))
     assert gd_n0 == pytest.approx(256e-6, rel=0.2)
-    assert not gd_n0 == pytest.approx(16e-6, rel=2.0)
+    assert gd_n0 != pytest.approx(16e-6, rel=2.0)
     # consistency with the Omega basis: G(Omega0 = 1 rad/m) = Gd(1/(2 pi)) / (2 pi) ~ 16e-6
     g_omega0 = math.exp(np.polyval(fit, math.log(1 / (2 * math.pi)))) / (2 * math.pi)
     assert g_omega0 == pytest.approx(16.2e-6, rel=0.2)
@@ -350,7 +350,8 @@ def test_csv_round_trip_cubic_and_linear(tmp_path) -> None:
     x = np.linspace(0.0, 50.0, 501)
     left = 0.01 * np.sin(2 * np.pi * x / 10.0)
     right = 0.02 * np.cos(2 * np.pi * x / 25.0)
-    lines = ["x,left,right"] + [f"{a!r},{b!r},{c!r}" for a, b, c in zip(x.tolist(), left.tolist(), right.tolist())]
+    rows = zip(x.tolist(), left.tolist(), right.tolist(), strict=True)
+    lines = ["x,left,right"] + [f"{a!r},{b!r},{c!r}" for a, b, c in rows]
     f = _write(tmp_path / "prof.csv", "\n".join(lines) + "\n")
     v = 10.0
     for method, tol_q, tol_qd in (("cubic", 1e-8, 1e-5), ("linear", 5e-5, 5e-3)):

@@ -57,7 +57,7 @@ def _same_trials(a: Path, b: Path) -> None:
     _, ta, _ = read_trial_log(a)
     _, tb, _ = read_trial_log(b)
     assert len(ta) == len(tb)
-    for x, y in zip(ta, tb):
+    for x, y in zip(ta, tb, strict=True):
         assert list(x.x) == list(y.x)
         assert y.result["objective"] == x.result["objective"]
         assert y.result["seat_wrms"] == x.result["seat_wrms"]
@@ -134,7 +134,7 @@ def test_graph_backend_over_two_graphs_equals_one_graph(tmp_path):
     _, ta, _ = read_trial_log(tmp_path / "one.jsonl")
     _, tb, _ = read_trial_log(tmp_path / "two.jsonl")
     assert len(ta) == len(tb) == 8
-    for x, y in zip(ta, tb):
+    for x, y in zip(ta, tb, strict=True):
         assert list(x.x) == list(y.x)
         for k in ("objective", "seat_wrms", "body_jerk_max", "travel_max"):
             assert y.result[k] == pytest.approx(x.result[k], rel=1e-12)

@@ -22,7 +22,7 @@ def _compare(live: dict, batch: dict, rtol: float = 1e-9) -> None:
             continue
         a = live[k]
         if isinstance(v, list):
-            for i, (x, y) in enumerate(zip(a, v)):
+            for i, (x, y) in enumerate(zip(a, v, strict=True)):
                 assert x == pytest.approx(y, rel=rtol, abs=1e-12), f"{k}[{i}]"
         elif isinstance(v, bool):
             assert a == v, k
@@ -97,8 +97,8 @@ def test_external_subscriber_sees_every_state_in_order(graph):
     stamps = [s[2] for s in mine]
     assert steps[0] > 0, "the subscriber should have joined mid-run"
     assert steps[-1] == 10000
-    assert all(b == a + 1 for a, b in zip(steps, steps[1:])), "gap in the state sequence"
-    assert all(b > a for a, b in zip(stamps, stamps[1:])), "stamps not strictly increasing"
+    assert all(b == a + 1 for a, b in zip(steps, steps[1:], strict=True)), "gap in the state sequence"
+    assert all(b > a for a, b in zip(stamps, stamps[1:], strict=True)), "stamps not strictly increasing"
 
 
 def test_parameters_rejected_with_reason_and_change_takes_effect(graph):
@@ -158,10 +158,10 @@ def test_two_namespaced_graphs_run_concurrently_and_equal_batch(tmp_path):
                 assert f"{ns}/{t}" in topics, f"{ns}/{t}"
         for t in ("/vehicle_state", "/clock"):  # nothing of these graphs on the root names (another may be)
             assert not {i.node_namespace for i in g0._node.get_publishers_info_by_topic(t)} & {"/g0", "/g1"}
-        for g, (name, mode) in zip((g0, g1), cases):
+        for g, (name, mode) in zip((g0, g1), cases, strict=True):
             g.set_design(PAPER_DESIGNS[name], mode)
         live = run_episodes_parallel([(g0, 11, 2.0), (g1, 12, 2.0)])
-    for r, (name, mode), eid in zip(live, cases, (11, 12)):
+    for r, (name, mode), eid in zip(live, cases, (11, 12), strict=True):
         assert r["error"] is None
         assert r["episode_id"] == eid
         _compare(r, evaluate_one(PAPER_DESIGNS[name], EpisodeConfig(mode=mode, duration=2.0)))

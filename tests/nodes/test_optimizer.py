@@ -29,7 +29,7 @@ def test_batch_and_graph_backends_give_identical_metrics(tmp_path):
     _, ta, _ = read_trial_log(tmp_path / "a.jsonl")
     _, tb, _ = read_trial_log(tmp_path / "b.jsonl")
     assert len(ta) == len(tb) == 8
-    for x, y in zip(ta, tb):
+    for x, y in zip(ta, tb, strict=True):
         assert list(x.x) == list(y.x)
         for k in ("seat_wrms", "body_jerk_max", "objective"):
             assert y.result[k] == pytest.approx(x.result[k], rel=1e-9)
@@ -46,7 +46,7 @@ def test_same_seed_same_result_and_progress_is_published(tmp_path):
     assert r1["best_x"] == r2["best_x"] and r1["best_objective"] == r2["best_objective"]
     assert r3["best_x"] != r1["best_x"]
     assert seen and seen[-1][1] == 64
-    assert all(b[2] <= a[2] for a, b in zip(seen, seen[1:])), "best objective must not increase"
+    assert all(b[2] <= a[2] for a, b in zip(seen, seen[1:], strict=True)), "best objective must not increase"
 
 
 @pytest.mark.timeout(900)  # two optimisations, the resumed one may take 300 s

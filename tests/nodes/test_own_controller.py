@@ -72,7 +72,7 @@ def test_optimize_a_law_batch_and_graph_backends_agree(tmp_path):
     _, ta, _ = read_trial_log(tmp_path / "a.jsonl")
     _, tb, _ = read_trial_log(tmp_path / "b.jsonl")
     assert len(ta) == len(tb) == 8
-    for x, y in zip(ta, tb):
+    for x, y in zip(ta, tb, strict=True):
         assert list(x.x) == list(y.x) and len(x.x) == 9
         for k in ("seat_wrms", "objective"):
             assert y.result[k] == pytest.approx(x.result[k], rel=1e-9)

@@ -110,8 +110,8 @@ def test_graph_nodes_sigint(tmp_path, state):
                 import rclpy
                 seen = []
                 from susp_interfaces.action import RunEpisode
-                fut = g._action.send_goal_async(RunEpisode.Goal(episode_id=i + 1, duration=10.0),
-                                                feedback_callback=lambda m: seen.append(m.feedback.progress))
+                g._action.send_goal_async(RunEpisode.Goal(episode_id=i + 1, duration=10.0),
+                                          feedback_callback=lambda m, s=seen: s.append(m.feedback.progress))
                 t0 = time.monotonic()
                 while (not seen or seen[-1] < 0.1) and time.monotonic() - t0 < 60:
                     rclpy.spin_once(g._node, timeout_sec=0.05)

@@ -5,10 +5,10 @@ import argparse
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from .errors import ConfigError
 from .core.lqr import WEIGHT_GROUPS, log_weights
 from .core.params import load_params_file, vehicle_from_mapping
 from .core.road import road_from_flat  # re-exported: the road registry's
+from .errors import ConfigError
 
 if TYPE_CHECKING:  # core.evaluate (the batch evaluator) is imported where an EpisodeConfig is built:
     from .core.evaluate import EpisodeConfig  # the road node, which needs only road_from_flat, never loads it

@@ -124,7 +124,7 @@ def flush(node: Any, pubs: Sequence[tuple[Any, str]], timeout: float, what: str 
     if timeout <= 0:
         return []
     end = time.monotonic() + timeout
-    late = []
+    late: list[str] = []
     for pub, topic in pubs:
         try:
             readers = node.get_subscriptions_info_by_topic(pub.topic_name)

@@ -13,6 +13,7 @@ With ``namespace="/g0"`` every node runs in that namespace (``/g0/plant``,
 """
 from __future__ import annotations
 
+import contextlib
 import os
 import tempfile
 import time
@@ -21,11 +22,20 @@ from pathlib import Path
 from typing import Any
 
 from .config import config_dir
-from .errors import GraphError, SuspError
 from .core.params import Design
+from .errors import GraphError, SuspError
 from .rosenv import NodeProcess, discovery_defaults, namespace_args, normalize_namespace, ros_env
-from .topics import (EPISODE_ACTION, GRAPH_NODES, RECORDED_TOPICS, TOPIC_CLOCK, TOPIC_COMMAND, TOPIC_RESULT, TOPIC_ROAD, TOPIC_STATE,
-                     reset_service_name)
+from .topics import (
+    EPISODE_ACTION,
+    GRAPH_NODES,
+    RECORDED_TOPICS,
+    TOPIC_CLOCK,
+    TOPIC_COMMAND,
+    TOPIC_RESULT,
+    TOPIC_ROAD,
+    TOPIC_STATE,
+    reset_service_name,
+)
 
 __all__ = ["Graph", "GRAPH_NODES", "design_params_file", "run_episodes_parallel"]
 
@@ -35,7 +45,8 @@ __all__ = ["Graph", "GRAPH_NODES", "design_params_file", "run_episodes_parallel"
 BACKGROUND_NICE: dict[str, int] = {"iso_metrics": 5, "road_profile": 5}
 
 
-def design_params_file(design: Design, mode: str, path: Path, extra: Mapping[str, Mapping[str, Any]] | None = None) -> Path:
+def design_params_file(design: Design, mode: str, path: Path,
+                       extra: Mapping[str, Mapping[str, Any]] | None = None) -> Path:
     """Write a ROS parameter file giving ``design`` and ``mode`` to the plant (their one owner).
 
     Sections are ``/**/<node>``: they apply to the node in any namespace (a graph in /g0 too).
@@ -93,7 +104,7 @@ class Graph:
         self._rclpy_owned = False
 
     # ----------------------------------------------------------- lifecycle
-    def __enter__(self) -> "Graph":
+    def __enter__(self) -> Graph:
         try:
             self.start()
         except BaseException:  # Ctrl-C or a failure during start-up: leave nothing running
@@ -188,10 +199,8 @@ class Graph:
             except OSError:  # not Linux, or the process is gone (_check_alive reports that)
                 continue
             for tid in tids:
-                try:
+                with contextlib.suppress(OSError):
                     os.setpriority(os.PRIO_PROCESS, tid, min(19, os.getpriority(os.PRIO_PROCESS, tid) + inc))
-                except OSError:
-                    pass
 
     def _outside_readers(self) -> list[str]:
         """Nodes outside this graph (``ros2 topic echo``, a recorder started by hand) reading its topics."""
@@ -240,7 +249,8 @@ class Graph:
                     rclpy.spin_once(self._node, timeout_sec=0.1)
                 return
             rclpy.spin_once(self._node, timeout_sec=0.1)
-        raise GraphError(f"the recorder did not subscribe within {timeout:.0f} s (log: {self.log_dir / 'recorder.log'})")
+        raise GraphError(f"the recorder did not subscribe within {timeout:.0f} s "
+                         f"(log: {self.log_dir / 'recorder.log'})")
 
     def _check_alive(self) -> None:
         for name, p in self.procs.items():
@@ -255,10 +265,8 @@ class Graph:
         last = getattr(self, "_last_episode", None)
         if "recorder" in self.procs and last is not None and self.record_dir is not None:
             from .bag.process import wait_for_bag
-            try:  # the recorder closes a bag when it has the episode's result
+            with contextlib.suppress(SuspError):  # the recorder closes a bag when it has the episode's result
                 wait_for_bag(self.record_dir / f"episode_{last}.mcap", timeout=15.0)
-            except SuspError:
-                pass
         for name in reversed(list(self.procs)):
             codes[name] = self.procs[name].stop(timeout)
         self.procs.clear()
@@ -291,7 +299,8 @@ class Graph:
 
         self._last_episode = int(episode_id)
         goal = RunEpisode.Goal(episode_id=int(episode_id), duration=float(duration))
-        fut = self._action.send_goal_async(goal, feedback_callback=(lambda m: feedback(m.feedback)) if feedback else None)
+        fut = self._action.send_goal_async(
+            goal, feedback_callback=(lambda m: feedback(m.feedback)) if feedback else None)
         self._spin_until(fut, 30.0, "the plant did not accept the episode goal")
         handle = fut.result()
         if not handle.accepted:
@@ -355,12 +364,12 @@ class Graph:
         if mode is not None:
             vals["mode"] = mode
         res = self.set_parameters("plant", vals)
-        bad = [(k, r) for (k, (ok, r)) in zip(vals, res) if not ok]
+        bad = [(k, r) for (k, (ok, r)) in zip(vals, res, strict=True) if not ok]
         if bad:
             raise GraphError(f"node 'plant' rejected {bad[0][0]}: {bad[0][1]}")
 
 
-def run_episodes_parallel(jobs: Sequence[tuple["Graph", int, float]], timeout: float = 600.0) -> list[dict[str, Any]]:
+def run_episodes_parallel(jobs: Sequence[tuple[Graph, int, float]], timeout: float = 600.0) -> list[dict[str, Any]]:
     """Run one episode on each of several graphs (``(graph, episode_id, duration)``) at the same time.
 
     Returns the result dicts in the order of ``jobs``.

@@ -161,7 +161,7 @@ def _pyplot() -> Any:
 
 @contextmanager
 def _figure(figsize: tuple[float, float], nrows: int = 1, ncols: int = 1,
-            **kw: Any) -> Iterator[tuple["Figure", Any]]:
+            **kw: Any) -> Iterator[tuple[Figure, Any]]:
     """A pyplot figure under the module's rc style, always closed afterwards."""
     plt = _pyplot()
     with plt.rc_context(_RC):
@@ -172,7 +172,7 @@ def _figure(figsize: tuple[float, float], nrows: int = 1, ncols: int = 1,
             plt.close(fig)
 
 
-def _save(fig: "Figure", path: Path, dpi: int) -> Path:
+def _save(fig: Figure, path: Path, dpi: int) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     # Only a fixed Software key: no creation time, so the bytes are reproducible.
@@ -227,7 +227,7 @@ def _series(run: tuple[np.ndarray, Mapping[str, np.ndarray]], signal: str, label
     return v * scale
 
 
-def _draw_spec(ax: "Axes", spec: FigureSpec, runs: Mapping[str, tuple[np.ndarray, Mapping[str, np.ndarray]]],
+def _draw_spec(ax: Axes, spec: FigureSpec, runs: Mapping[str, tuple[np.ndarray, Mapping[str, np.ndarray]]],
                legend: bool = True) -> int:
     """Draw every run's signals of one figure spec on ax; return the number of lines drawn."""
     n = 0
@@ -330,7 +330,7 @@ def plot_overview(runs: Mapping[str, Run], path: Path, figures: Sequence[int] = 
     nrows = max(1, -(-len(specs) // ncols))
     with _figure((4.2 * ncols, 2.9 * nrows + 0.5), nrows, ncols, squeeze=False,
                  layout="constrained") as (fig, axes):
-        for ax, spec in zip(axes.flat, specs):
+        for ax, spec in zip(axes.flat, specs, strict=False):  # the grid may have more axes than specs
             n = _draw_spec(ax, spec, checked, legend=False)
             ax.set_title(_pretty(f"Fig. {spec.number}: {_short(spec.title)}"), fontsize=10.5)
             ax.xaxis.label.set_size(9.5)
@@ -484,7 +484,7 @@ def plot_pareto(F: np.ndarray, path: Path,
             raise ValueError(f"highlight {name!r} must be (3,) or (k, 3), got {np.shape(pts)}")
         hl[str(name)] = p
     with _figure((13.0, 4.5), 1, 3, layout="constrained") as (fig, axes):
-        for ax, (i, j) in zip(axes, _PAIRS):
+        for ax, (i, j) in zip(axes, _PAIRS, strict=True):
             if F.size:
                 ax.scatter(F[:, i], F[:, j], s=14, color="0.45", alpha=0.7, linewidths=0,
                            label="Pareto front", zorder=2)
@@ -566,7 +566,7 @@ def plot_spectral_comfort(speeds: np.ndarray, values: Mapping[str, Mapping[str, 
         allv = np.concatenate([np.asarray(v, dtype=float).ravel() for d in values.values() for v in d.values()])
         lo, hi = max(np.nanmin(allv) / 1.5, 1e-3), np.nanmax(allv) * 1.5
         grey = ("#ffffff", "#eeeeee", "#dddddd", "#cccccc", "#bbbbbb", "#aaaaaa")
-        for ax, (name, by_class) in zip(axes, values.items()):
+        for ax, (name, by_class) in zip(axes, values.items(), strict=True):
             for j, (label, b0, b1) in enumerate(bands):
                 ax.axhspan(b0 if b0 is not None else lo, b1 if b1 is not None else hi,
                            color=grey[j % len(grey)], alpha=0.6, zorder=0, linewidth=0)

@@ -7,6 +7,7 @@ do not hear each other.  No ROS import here: usable before rclpy starts.
 """
 from __future__ import annotations
 
+import contextlib
 import os
 import re
 import shutil
@@ -205,17 +206,13 @@ class NodeProcess:
     def stop(self, timeout: float = 5.0, sig: int = signal.SIGINT) -> int | None:
         """Signal the process (SIGINT by default), wait, escalate to SIGKILL; return its exit code."""
         if self.proc.poll() is None:
-            try:
+            with contextlib.suppress(ProcessLookupError):
                 os.killpg(self.proc.pid, sig)
-            except ProcessLookupError:
-                pass
             try:
                 self.proc.wait(timeout)
             except subprocess.TimeoutExpired:
-                try:
+                with contextlib.suppress(ProcessLookupError):
                     os.killpg(self.proc.pid, signal.SIGKILL)
-                except ProcessLookupError:
-                    pass
                 self.proc.wait()
         if self._log:
             self._log.close()

@@ -202,6 +202,4 @@ def bag_metrics(path: str | os.PathLike[str], *, episode: int | None = None, des
     duration = (st.t.size - 1) / fs
     cfg = episode_config_from_flat({k: v for k, v in flat.items() if not k.startswith("design.")},
                                    mode=mode, fs=fs, controller_rate=fs, duration=duration)
-    r = metrics_from_states(des, cfg, st.x, st.q, st.f)
-    r["design_name"] = label
-    return r
+    return {**metrics_from_states(des, cfg, st.x, st.q, st.f), "design_name": label}

@@ -98,7 +98,8 @@ def run_demo(out: Path, *, seed: int = 1, scale: float = 1.0, record: bool = Tru
             s = optimize(method, mode, seed, budget, evaluators=2, log_dir=out / "logs",
                          log=str(out / "optimize" / f"trials_{method}_{mode}.jsonl"))
             optima[f"{method}-{mode}"] = s
-            timings[f"{method.upper()} {mode} ({s['n_evals']} evaluations, incl. node start-up)"] = time.monotonic() - t0
+            what = f"{method.upper()} {mode} ({s['n_evals']} evaluations, incl. node start-up)"
+            timings[what] = time.monotonic() - t0
     t0 = time.monotonic()
     _say("NSGA-II passive (Pareto front)")
     pareto = optimize("nsga2", "passive", seed, int(DEMO_BUDGET["nsga2"] * scale), evaluators=2,

@@ -50,8 +50,8 @@ def _model_and_gain(args: argparse.Namespace) -> tuple[Any, Any, Any, str, Any]:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..errors import ParameterError
     from ..core.frequency import FRF_OUTPUTS, frequency_response, log_grid
+    from ..errors import ParameterError
 
     model, K, cfg, label, _ = _model_and_gain(args)
     if args.freqs:
@@ -92,8 +92,8 @@ def spectral_road(args: argparse.Namespace, cfg: Any) -> Any:
     """The ISO 8608 road: the params file's (``road.type: iso8608``) with the flags applied, else C at 20 m/s."""
     from dataclasses import replace
 
-    from ..errors import ConfigError
     from ..core.road import ISO8608Road
+    from ..errors import ConfigError
 
     files = getattr(args, "params_file", None) or []
     base = cfg.road if cfg is not None and isinstance(cfg.road, ISO8608Road) and files else None

@@ -58,8 +58,8 @@ def register(sub: Any) -> None:
 
 def parse_bounds(items: list[str]) -> dict[str, tuple[float, float]]:
     """``["kf=80000:95000", ...]`` -> ``{"kf": (80000.0, 95000.0)}``; raises :class:`ParameterError` naming the item."""
-    from ..errors import ParameterError
     from ..core.params import DESIGN_NAMES
+    from ..errors import ParameterError
 
     out: dict[str, tuple[float, float]] = {}
     for item in items:
@@ -74,14 +74,15 @@ def parse_bounds(items: list[str]) -> dict[str, tuple[float, float]]:
     return out
 
 
-def optimize(method: str, mode: str, seed: int, budget: int | None = None, *, backend: str = "batch",
-             evaluators: int = 2, min_evaluators: int = 1, evaluator_pattern: str = "*evaluator*",
-             discovery_timeout: float = 60.0, graphs: int = 1, pop_size: int = 0, with_lqr: bool = False,
-             controller: str = "lqr",
-             duration: float = 10.0,
-             log: str | None = None, resume: str | None = None, log_dir: str | Path | None = None,
-             progress: Any = None, timeout: float = 3600.0,
-             bounds: dict[str, tuple[float, float]] | None = None) -> dict[str, Any]:
+def optimize(  # noqa: C901 - the command's steps in order: every check before any process starts, then the run
+        method: str, mode: str, seed: int, budget: int | None = None, *, backend: str = "batch",
+        evaluators: int = 2, min_evaluators: int = 1, evaluator_pattern: str = "*evaluator*",
+        discovery_timeout: float = 60.0, graphs: int = 1, pop_size: int = 0, with_lqr: bool = False,
+        controller: str = "lqr",
+        duration: float = 10.0,
+        log: str | None = None, resume: str | None = None, log_dir: str | Path | None = None,
+        progress: Any = None, timeout: float = 3600.0,
+        bounds: dict[str, tuple[float, float]] | None = None) -> dict[str, Any]:
     """Run one optimisation through the nodes; return the optimizer's JSON summary.
 
     ``budget`` None is the paper's (:data:`~susp_ros.optim.runner.DEFAULT_BUDGET`, 2000);
@@ -99,15 +100,14 @@ def optimize(method: str, mode: str, seed: int, budget: int | None = None, *, ba
     import rclpy
     from susp_interfaces.msg import OptimizerProgress
 
-    from ..errors import ConfigError, ParameterError
     from ..core.rules import require
-    from ..errors import GraphError
+    from ..errors import ConfigError, GraphError, ParameterError
     from ..graph import Graph
     from ..nodes.qos import progress_qos
-    from ..topics import GRAPH_NODES, TOPIC_OPT_PROGRESS
     from ..optim import SearchSpace, read_trial_log
     from ..optim.runner import DEFAULT_BUDGET, DEFAULT_POP_SIZE, min_budget
     from ..rosenv import NodeProcess
+    from ..topics import GRAPH_NODES, TOPIC_OPT_PROGRESS
 
     # everything that can be checked here is checked before any process starts
     require("duration", duration)

@@ -41,13 +41,11 @@ def register(sub: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..core.params import load_design
-    from ..graph import Graph, design_params_file
-    from .eval_cmd import format_table
-
     from ..config import controller_from_args
     from ..core.control import law_params, plant_designs
-    from ..core.params import Design
+    from ..core.params import Design, load_design
+    from ..graph import Graph, design_params_file
+    from .eval_cmd import format_table
 
     design, label = load_design(args.design)
     law, given = controller_from_args(args)

@@ -61,7 +61,8 @@ from .model import N_STATE, corner_positions
 from .params import DESIGN_BOUNDS, DESIGN_NAMES, Vehicle
 
 __all__ = ["LAWS", "LawParam", "LAW_PARAMS", "ControlLaw", "make_law", "corner_velocity_rows",
-           "law_params", "OPT_BOUNDS", "plant_designs", "LawDescription", "state_feedback", "clip_forces", "force_limit"]
+           "law_params", "OPT_BOUNDS", "plant_designs", "LawDescription", "state_feedback", "clip_forces",
+           "force_limit"]
 
 #: every law by name
 LAWS: tuple[str, ...] = ("lqr", "skyhook", "groundhook", "hybrid", "semi_skyhook")

@@ -15,16 +15,15 @@ from typing import Any, TypedDict, cast
 
 import numpy as np
 
+from ..errors import ParameterError, SuspError
 from . import lqr as lqr_mod
 from .control import ControlLaw, LawDescription, law_params, make_law
 from .discretize import discretize_model
-from ..errors import ParameterError, SuspError
-from .rules import LOG_WEIGHT_RULE, WK_RATE_OK_HZ, require
-from .metrics import (CORNER_KEYS, DIVERGED, FAILED_OBJECTIVE, METRIC_KEYS, NEEDED_OUTPUTS,
-                      EpisodeAccumulator, Limits)
-from .model import build_model, output_matrices, outputs
+from .metrics import CORNER_KEYS, DIVERGED, FAILED_OBJECTIVE, METRIC_KEYS, NEEDED_OUTPUTS, EpisodeAccumulator, Limits
+from .model import FullCarModel, build_model, output_matrices, outputs
 from .params import DESIGN_BOUNDS, DESIGN_NAMES, Design, Vehicle, design_matrix, design_reasons, out_of_bounds
 from .road import PaperDoubleDepression, Road, sample_road
+from .rules import LOG_WEIGHT_RULE, WK_RATE_OK_HZ, require
 from .simulate import HAVE_FUSED, Controller, fused_modal_metrics, modal_response, stepper_response
 
 __all__ = ["EpisodeConfig", "BatchResult", "DesignResult", "evaluate", "evaluate_one", "result_to_json",
@@ -103,7 +102,7 @@ class EpisodeConfig:
           Wk filter is a best effort: its measured gain error up to 80 Hz is stated.
         """
         out = []
-        _, q, _ = sample_road(self.road, self.duration, self.fs)
+        _, q, _ = sample_road(_road(self), self.duration, self.fs)
         if not np.any(q):
             start = getattr(self.road, "start_time", None)
             when = f"; it starts at {start:g} s" if start is not None else ""
@@ -122,7 +121,7 @@ class EpisodeConfig:
         """Plant steps per controller update."""
         return int(round(self.fs / self.controller_rate))
 
-    def replace(self, **kw: Any) -> "EpisodeConfig":
+    def replace(self, **kw: Any) -> EpisodeConfig:
         """Copy with fields replaced."""
         from dataclasses import replace
         return replace(self, **kw)
@@ -227,8 +226,14 @@ class BatchResult:
         return [self.one(p) for p in range(len(self))]
 
 
+def _road(cfg: EpisodeConfig) -> Road:
+    """The episode's road (``EpisodeConfig.__post_init__`` has replaced a ``None`` by the paper's)."""
+    assert cfg.road is not None
+    return cfg.road
+
+
 def _road_samples(cfg: EpisodeConfig) -> np.ndarray:
-    _, q, _ = sample_road(cfg.road, cfg.duration, cfg.fs)
+    _, q, _ = sample_road(_road(cfg), cfg.duration, cfg.fs)
     return q
 
 
@@ -343,6 +348,22 @@ def _evaluate_isolated(x: np.ndarray, cfg: EpisodeConfig, q: np.ndarray, lw: np.
                 [p[1][0] for p in parts])
 
 
+def _feedback(cfg: EpisodeConfig, model: FullCarModel, lw: np.ndarray | None,
+              law: ControlLaw | None) -> tuple[np.ndarray | None, list[str | None], Any]:
+    """The episode's control: (gains K (P, 4, n) or None, per design the LQR failure or None,
+    the nonlinear force law or None)."""
+    errors: list[str | None] = [None] * model.size
+    if cfg.mode != "active":
+        return None, errors, None
+    if law is None or law.name == "lqr":
+        weights = np.asarray(cfg.lqr_log_weights) if lw is None else lw
+        K, errors = lqr_mod.lqr_gains(model.A, model.G, weights, cfg.lqr_r)
+        return K, errors, None
+    if law.linear:
+        return law.K, errors, None
+    return None, errors, law.force
+
+
 def _evaluate_chunk(x: np.ndarray, cfg: EpisodeConfig, q: np.ndarray, lw: np.ndarray | None,
                     method: str, parallel: bool = True,
                     law: ControlLaw | None = None) -> tuple[dict[str, np.ndarray], list[str | None]]:
@@ -353,17 +374,7 @@ def _evaluate_chunk(x: np.ndarray, cfg: EpisodeConfig, q: np.ndarray, lw: np.nda
     Cx, Dq, Df = output_matrices(model)
     rows = list(NEEDED_OUTPUTS)
     Cx, Dq, Df = Cx[:, rows], Dq[:, rows], Df[:, rows]
-    errors: list[str | None] = [None] * P
-    K = None
-    nonlinear = None
-    if cfg.mode == "active":
-        if law is None or law.name == "lqr":
-            weights = np.asarray(cfg.lqr_log_weights) if lw is None else lw
-            K, errors = lqr_mod.lqr_gains(model.A, model.G, weights, cfg.lqr_r)
-        elif law.linear:
-            K = law.K
-        else:
-            nonlinear = law.force
+    K, errors, nonlinear = _feedback(cfg, model, lw, law)
     failed = np.array([e is not None for e in errors])
     if K is not None:
         K = np.where(failed[:, None, None], 0.0, K)
@@ -462,7 +473,7 @@ def time_histories(design: Design, cfg: EpisodeConfig | None = None) -> tuple[np
     model = build_model(cfg.vehicle, x)
     disc = discretize_model(model, 1.0 / cfg.fs)
     Cx, Dq, Df = output_matrices(model)
-    t, q, _ = sample_road(cfg.road, cfg.duration, cfg.fs)
+    t, q, _ = sample_road(_road(cfg), cfg.duration, cfg.fs)
     ctrl = Controller(every=cfg.controller_every, limit=cfg.force_limit)
     if law is not None and law.name == "lqr":
         K = lqr_mod.lqr_gain(model.A[0], model.G, np.asarray(cfg.lqr_log_weights), cfg.lqr_r)[None]

@@ -62,8 +62,8 @@ from typing import Any
 
 import numpy as np
 
-from . import iso2631  # noqa: F401 - re-exported (``frequency.iso2631.analog_response``), as before the split
 from ..errors import ParameterError
+from . import iso2631  # noqa: F401 - re-exported (``frequency.iso2631.analog_response``), as before the split
 from .model import N_STATE, OUT, FullCarModel, output_matrices
 
 __all__ = [

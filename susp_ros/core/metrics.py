@@ -269,15 +269,10 @@ class EpisodeAccumulator:
             # a diverged design (its result is discarded: objective FAILED_OBJECTIVE);
             # feed the weighting filter finite zeros for it so the others go on
             acc = np.where(fin[:, None, None], acc, 0.0)
-        # backward-difference jerk: max |a[k] - a[k-1]| * fs (scaling commutes with max)
-        prev = self._last_acc if self._n else acc[:, :, 0]
-        d = np.abs(acc[:, :, 0] - prev)
-        if nb > 1:
-            dd = acc[:, :, 1:] - acc[:, :, :-1]
-            d = np.maximum(d, np.maximum(dd.max(axis=2), -dd.min(axis=2)))
+        # max |jerk| of the block, the jerk from the one backward difference (continued across blocks)
+        d = np.abs(backward_jerk(acc, self.fs, self._last_acc if self._n else None)).max(axis=2)
         self._last_acc = acc[:, :, -1].copy()
-        np.maximum(self._max[:, _JERK_ROWS], d * self.fs, out=d)
-        self._max[:, _JERK_ROWS] = d
+        self._max[:, _JERK_ROWS] = np.maximum(self._max[:, _JERK_ROWS], d)
         self._iso.update(acc)
         f = y[:, _FORCE_ROWS, :]
         pw = np.abs(f * y[:, _RATE_ROWS, :])

@@ -37,11 +37,12 @@ Everything is vectorised over a leading population axis P.
 """
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
-from .params import DESIGN_NAMES, Vehicle, design_matrix
+from .params import DESIGN_NAMES, Design, Vehicle, design_matrix
 
 __all__ = [
     "N_DOF",
@@ -140,7 +141,7 @@ class FullCarModel:
         return int(self.A.shape[0])
 
 
-def build_model(vehicle: Vehicle, designs: object) -> FullCarModel:
+def build_model(vehicle: Vehicle, designs: Design | np.ndarray | Sequence[Design]) -> FullCarModel:
     """Assemble the 8-DOF model for one or many designs.
 
     Parameters

@@ -9,7 +9,7 @@ The paper's six design variables (its Table 2) are left/right symmetric:
 """
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
 from typing import Any
@@ -85,8 +85,9 @@ class Vehicle:
         for f in fields(self):
             object.__setattr__(self, f.name, require("vehicle." + f.name, getattr(self, f.name)))
         # the seat sits on the body: between the axles and within the track
-        for name, v, lo, hi, why in (("xp", self.xp, -self.b, self.a, "between the rear axle (-b) and the front axle (a)"),
-                                     ("yp", self.yp, -self.w, self.w, "within the half track W of the CG")):
+        for name, v, lo, hi, why in (
+                ("xp", self.xp, -self.b, self.a, "between the rear axle (-b) and the front axle (a)"),
+                ("yp", self.yp, -self.w, self.w, "within the half track W of the CG")):
             if not lo <= v <= hi:
                 raise ParameterError(f"vehicle.{name} = {v!r} must be in [{lo:g}, {hi:g}] m "
                                      f"(the seat is on the body: {why})")
@@ -158,14 +159,14 @@ class Design:
         return {n: float(getattr(self, n)) for n in DESIGN_NAMES}
 
     @classmethod
-    def from_array(cls, x: np.ndarray) -> "Design":
+    def from_array(cls, x: np.ndarray) -> Design:
         """Build from a vector ordered as :data:`DESIGN_NAMES`."""
         x = np.asarray(x, dtype=float).reshape(-1)
         if x.size != len(DESIGN_NAMES):
             raise DesignError(f"a design vector has {len(DESIGN_NAMES)} entries {DESIGN_NAMES}, got {x.size}")
         return cls(*map(float, x))
 
-    def with_(self, **kw: float) -> "Design":
+    def with_(self, **kw: float) -> Design:
         """Copy with some variables replaced."""
         return replace(self, **kw)
 
@@ -215,7 +216,7 @@ PAPER_TABLE3: dict[str, dict[str, Any]] = {
 }
 
 
-def design_matrix(designs: Design | np.ndarray | list[Design]) -> np.ndarray:
+def design_matrix(designs: Design | np.ndarray | Sequence[Design]) -> np.ndarray:
     """Stack designs into an array of shape (P, 6) ordered as :data:`DESIGN_NAMES`.
 
     Raises
@@ -248,7 +249,8 @@ def check_bounds(x: np.ndarray, bounds: Mapping[str, tuple[float, float]] = DESI
         out = (x[:, j] < lo) | (x[:, j] > hi)
         if out.any():
             i = int(np.argmax(out))
-            raise DesignError(f"design {i}: {n} = {x[i, j]:g} {_DESIGN_UNITS[n]} is outside the bounds [{lo:g}, {hi:g}]")
+            raise DesignError(f"design {i}: {n} = {x[i, j]:g} {_DESIGN_UNITS[n]} is outside the bounds "
+                              f"[{lo:g}, {hi:g}]")
 
 
 def out_of_bounds(x: np.ndarray, bounds: Mapping[str, tuple[float, float]] = DESIGN_BOUNDS) -> list[list[str]]:
@@ -363,7 +365,8 @@ def _take(flat: Mapping[str, Any], prefix: str, names: tuple[str, ...], source: 
     sub = {k[len(prefix):]: v for k, v in flat.items() if k.startswith(prefix)}
     unknown = sorted(set(sub) - set(names))
     if unknown:
-        raise ConfigError(f"{source}: unknown key {prefix + unknown[0]!r}; valid keys: {', '.join(prefix + n for n in names)}")
+        raise ConfigError(f"{source}: unknown key {prefix + unknown[0]!r}; "
+                          f"valid keys: {', '.join(prefix + n for n in names)}")
     return sub
 
 
@@ -402,10 +405,12 @@ def load_design(spec: str | Path) -> tuple[Design, str]:
     sub = {k[len("design."):]: v for k, v in flat.items() if k.startswith("design.")}
     unknown = sorted(set(sub) - set(DESIGN_NAMES))
     if unknown:
-        raise ConfigError(f"{str(p)!r}: unknown key 'design.{unknown[0]}'; valid: {', '.join('design.' + n for n in DESIGN_NAMES)}")
+        raise ConfigError(f"{str(p)!r}: unknown key 'design.{unknown[0]}'; "
+                          f"valid: {', '.join('design.' + n for n in DESIGN_NAMES)}")
     missing = [n for n in DESIGN_NAMES if n not in sub]
     if missing:
-        raise ConfigError(f"{str(p)!r}: missing key 'design.{missing[0]}' (all of {', '.join(DESIGN_NAMES)} are required)")
+        raise ConfigError(f"{str(p)!r}: missing key 'design.{missing[0]}' "
+                          f"(all of {', '.join(DESIGN_NAMES)} are required)")
     try:
         return Design(**{n: sub[n] for n in DESIGN_NAMES}), p.stem
     except ParameterError as exc:

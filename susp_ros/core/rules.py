@@ -28,7 +28,8 @@ from typing import Any
 
 from ..errors import ParameterError
 
-__all__ = ["Rule", "RULES", "LOG_WEIGHT_RULE", "reason", "require", "check_real", "MIN_EPISODE_S", "MAX_EPISODE_S", "WK_RATE_OK_HZ"]
+__all__ = ["Rule", "RULES", "LOG_WEIGHT_RULE", "reason", "require", "check_real", "MIN_EPISODE_S", "MAX_EPISODE_S",
+           "WK_RATE_OK_HZ"]
 
 #: shortest episode (s): the ISO 2631-1 running RMS (MTVV) integrates over 1 s, and the Wk filter's
 #: 0.4 Hz band limit needs about as long to settle; a shorter episode has no meaningful metric
@@ -63,7 +64,8 @@ class Rule:
         return s + (f" {self.unit}" if self.unit and self.unit != "-" else "")
 
     def fault(self, value: Any) -> str | None:
-        """What is wrong with ``value`` (``"must be a number"``, ``"must be > 0 m/s"`` ...), or None if it obeys the rule."""
+        """What is wrong with ``value`` (``"must be a number"``, ``"must be > 0 m/s"`` ...), or None if it obeys
+        the rule."""
         kind = "an integer" if self.integer else "a number"
         if isinstance(value, bool) or not isinstance(value, numbers.Real):
             return f"must be {kind}"

@@ -66,8 +66,8 @@ from typing import Any
 
 import numpy as np
 
-from . import iso2631
 from ..errors import ParameterError
+from . import iso2631
 from .frequency import CORNERS, _direct, _gains, _modal, closed_loop
 from .metrics import G_COUNT, Limits, body_mode_frequency, ride_frequencies, static_wheel_loads
 from .model import FullCarModel
@@ -332,7 +332,8 @@ def spectral_metrics(model: FullCarModel, road: ISO8608Road, K: Any = None, *,
         m = _modal(A, B, C, D, eig=eig_p if Kp is None else None)
         stable[sl] = np.all(m.lam.real < 0, axis=1) & ~m.direct
         if kern is not None:
-            kern(m.lam, np.ascontiguousarray(m.CV.transpose(0, 2, 1)), m.VB, m.D, s, e, rho, gq, gw, gj, _N_ACC, var[sl], var_w[sl], var_j[sl])
+            kern(m.lam, np.ascontiguousarray(m.CV.transpose(0, 2, 1)), m.VB, m.D, s, e, rho, gq, gw, gj, _N_ACC,
+                 var[sl], var_w[sl], var_j[sl])
         else:
             R = 1.0 / (s[None, None, :] - m.lam[:, :, None])                       # (p, n, nf)
             HL = m.CV @ (R * (m.VB[:, :, 0, None] + m.VB[:, :, 1, None] * e))      # (p, r, nf)

@@ -55,7 +55,8 @@ class SuspNode(Node):
         return SetParametersResult(successful=True)
 
     def lockstep_qos(self) -> QoSProfile:
-        """QoS of the lockstep topics with this node's read-only ``qos_depth`` (:func:`~susp_ros.nodes.params.qos_depth_spec`)."""
+        """QoS of the lockstep topics with this node's read-only ``qos_depth``
+        (:func:`~susp_ros.nodes.params.qos_depth_spec`)."""
         return lockstep_qos(int(self.get_parameter("qos_depth").value))
 
     def snapshot(self, prefix: str = "") -> dict[str, Any]:

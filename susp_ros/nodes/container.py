@@ -18,6 +18,7 @@ container-wide renames are refused.
 """
 from __future__ import annotations
 
+import contextlib
 import sys
 from collections.abc import Sequence
 from typing import Any
@@ -50,10 +51,8 @@ class _Composed:
 
     def destroy_node(self) -> None:
         for node in reversed(self.nodes):
-            try:
+            with contextlib.suppress(Exception):  # already shutting down
                 node.destroy_node()
-            except Exception:  # noqa: BLE001 - already shutting down
-                pass
 
 
 def _spin(c: _Composed) -> int:

@@ -26,6 +26,7 @@ parameter change takes effect at the next episode.
 """
 from __future__ import annotations
 
+import contextlib
 from typing import Any
 
 import numpy as np
@@ -34,16 +35,16 @@ from susp_interfaces.srv import ResetEpisode
 
 from ..core import lqr as lqr_mod
 from ..core.control import LAW_PARAMS, LAWS, clip_forces, force_limit, make_law
-from ..errors import SuspError
 from ..core.model import build_model
 from ..dds import flush, wait_matched
+from ..errors import SuspError
 from ..topics import TOPIC_COMMAND, TOPIC_STATE, reset_service_name
 from .base import SuspNode
+from .convert import design_from_msg, vehicle_from_msg
 from .lane import Lane
 from .params import FLUSH_SPEC, ParamSpec, qos_depth_spec
 from .runner import run_node
 from .schemas import LQR_SPECS
-from .convert import design_from_msg, vehicle_from_msg
 
 NODE = "controller"
 #: ``law`` and every law's parameters, with unit and range (core.control.LAW_PARAMS)
@@ -93,7 +94,8 @@ class ControllerNode(SuspNode):
             p = self.snapshot()
             ratio = float(req.plant_rate) / float(p["rate"])
             if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
-                raise SuspError(f"controller rate {p['rate']:g} Hz does not divide the plant rate {req.plant_rate:g} Hz")
+                raise SuspError(f"controller rate {p['rate']:g} Hz does not divide the plant rate "
+                                f"{req.plant_rate:g} Hz")
             self._every = int(round(ratio))
             self._limit = force_limit(p["force_limit"])  # the parameter's 0 = no limit: None in the core
             if req.mode == "active":
@@ -158,10 +160,8 @@ class ControllerNode(SuspNode):
 
 
 def _preload_lqr() -> None:
-    try:
+    with contextlib.suppress(Exception):  # the reset reports a missing solver with its own words
         import control  # noqa: F401 - warms the import for lqr_mod.lqr_gain
-    except Exception:  # noqa: BLE001 - the reset reports a missing solver with its own words
-        pass
 
 
 def main(args: list[str] | None = None) -> int:

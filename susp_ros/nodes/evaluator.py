@@ -16,14 +16,14 @@ from rclpy.action import ActionServer
 from susp_interfaces.action import EvaluateDesigns
 
 from ..config import road_from_flat
-from ..errors import SuspError
 from ..core.evaluate import EpisodeConfig, evaluate
 from ..core.params import DESIGN_NAMES
+from ..errors import SuspError
 from .base import SuspNode
+from .convert import result_to_msg
 from .params import ParamSpec, core_spec
 from .runner import run_node
 from .schemas import LQR_SPECS, ROAD_SPECS, VEHICLE_SPECS
-from .convert import result_to_msg
 
 NODE = "evaluator"
 SPECS: list[ParamSpec] = VEHICLE_SPECS + LQR_SPECS + ROAD_SPECS + [

@@ -19,19 +19,19 @@ import scipy.signal  # noqa: F401 - every episode filters (ISO 2631 sosfilt): lo
 from susp_interfaces.msg import EpisodeProgress, EpisodeResult, VehicleState
 from susp_interfaces.srv import ResetEpisode
 
-from ..errors import SuspError
 from ..core.evaluate import BatchResult
 from ..core.iso2631 import comfort_label
 from ..core.metrics import NEEDED_OUTPUTS, EpisodeAccumulator, Limits
 from ..core.model import build_model, output_matrices, outputs
 from ..dds import flush, wait_matched
+from ..errors import SuspError
 from ..topics import TOPIC_PROGRESS, TOPIC_RESULT, TOPIC_STATE, reset_service_name
 from .base import SuspNode
+from .convert import design_from_msg, result_to_msg, stamp, vehicle_from_msg
 from .lane import Lane
 from .params import FLUSH_SPEC, ParamSpec, qos_depth_spec
 from .qos import result_qos, small_qos
 from .runner import run_node
-from .convert import design_from_msg, result_to_msg, stamp, vehicle_from_msg
 
 NODE = "iso_metrics"
 SPECS: list[ParamSpec] = [

@@ -1,6 +1,7 @@
 """The executor lane of a node's 1 kHz lockstep subscriptions, and the one ``take_message`` loop."""
 from __future__ import annotations
 
+import contextlib
 import threading
 from collections.abc import Callable
 from typing import Any
@@ -124,10 +125,8 @@ class Lane:
         self._stop.set()
         gc = self._gc
         if gc is not None:
-            try:
+            with contextlib.suppress(Exception):  # context already shut down
                 gc.trigger()
-            except Exception:  # noqa: BLE001 - context already shut down
-                pass
         if self._thread.is_alive():
             # the wait times out every 0.1 s and the guard condition wakes it at once; the node's
             # subscriptions must outlive the thread's last take, so wait for it (bounded, for a wedged rmw)

@@ -55,18 +55,18 @@ from susp_interfaces.msg import Design as DesignMsg
 from susp_interfaces.msg import EpisodeResult, OptimizerProgress
 
 from ..core.control import LAWS, plant_designs
-from ..errors import ConfigError, SuspError
 from ..core.params import DESIGN_BOUNDS, DESIGN_NAMES
+from ..dds import wait_matched, wait_subscribers
+from ..errors import ConfigError, SuspError
 from ..optim import EvaluationError, ProgressInfo, SearchSpace, TrialLog, run
 from ..optim.runner import METHODS
-from ..dds import wait_matched, wait_subscribers
 from ..rosenv import normalize_namespace
 from ..topics import EPISODE_ACTION, TOPIC_OPT_BEST, TOPIC_OPT_PROGRESS
 from .base import SuspNode
+from .convert import result_from_msg, result_to_msg
 from .params import ParamSpec
 from .qos import progress_qos, result_qos
 from .runner import run_node
-from .convert import result_from_msg, result_to_msg
 
 NODE = "optimizer"
 ACCEPT_TIMEOUT = 3.0  # s: a goal not accepted by then is sent again
@@ -301,7 +301,7 @@ class OptimizerNode(SuspNode):
         m.feasible_fraction = float(info.feasible_fraction)
         m.evaluations_per_second = float(info.evaluations_per_second)
         design, _ = self._space.split(info.best_x)
-        m.best_design = DesignMsg(**{n: float(v) for n, v in zip(DESIGN_NAMES, design)})
+        m.best_design = DesignMsg(**{n: float(v) for n, v in zip(DESIGN_NAMES, design, strict=True)})
         self._pub_progress.publish(m)
         self.get_logger().info(f"iteration {info.iteration}: {info.evaluations}/{info.budget} evaluations, best "
                                f"{info.best_objective:.5g}, feasible {info.feasible_fraction:.0%}, "
@@ -337,7 +337,7 @@ class OptimizerNode(SuspNode):
                     self.get_logger().warning(f"evaluator {name!r} did not answer batch {self._batch_id}; retrying")
                     failed[i] = idx
                     continue
-                for j, r in zip(idx, res):
+                for j, r in zip(idx, res, strict=True):
                     out[j] = r
                 if self._took.get(name):
                     v = len(idx) / max(self._took[name], 1e-6)
@@ -372,7 +372,7 @@ class OptimizerNode(SuspNode):
         self._batch_id += 1
         self._sent_at[name] = time.monotonic()
         g = EvaluateDesigns.Goal(mode=self._p["mode"], batch_id=self._batch_id)
-        g.designs = [DesignMsg(**{k: float(v) for k, v in zip(DESIGN_NAMES, d)}) for d in designs]
+        g.designs = [DesignMsg(**{k: float(v) for k, v in zip(DESIGN_NAMES, d, strict=True)}) for d in designs]
         if lw is not None:
             g.lqr_log_weights = np.asarray(lw, dtype=float).ravel().tolist()
         if self._p["mode"] == "active":
@@ -404,9 +404,9 @@ class OptimizerNode(SuspNode):
     # ------------------------------------------------------------ graph
     def _set(self, ns: str, node: str, values: dict[str, Any]) -> None:
         client = self._param_clients[(ns, node)]
-        if not client.services_are_ready():
-            if not client.wait_for_services(timeout_sec=float(self._p["eval_timeout"])):
-                raise EvaluationError(f"parameter services of node {node!r} are not available")
+        if not client.services_are_ready() and not client.wait_for_services(
+                timeout_sec=float(self._p["eval_timeout"])):
+            raise EvaluationError(f"parameter services of node {node!r} are not available")
         params = [Parameter(k, value=v) for k, v in values.items()]
         timeout = float(self._p["eval_timeout"])
         for _ in range(4):  # idempotent: retry a response lost while DDS matches a new service
@@ -415,7 +415,7 @@ class OptimizerNode(SuspNode):
                 break
         else:
             raise EvaluationError(f"node {node!r} did not answer set_parameters")
-        for (k, _), r in zip(values.items(), fut.result().results):
+        for (k, _), r in zip(values.items(), fut.result().results, strict=True):
             if not r.successful:
                 raise EvaluationError(f"node {node!r} rejected {k}: {r.reason}")
 
@@ -432,7 +432,8 @@ class OptimizerNode(SuspNode):
         if self._space.with_lqr:
             from ..core.lqr import WEIGHT_GROUPS
             ctl.update({f"lqr.log_weight.{g}": float(lw[0][idx[0]]) for g, idx in WEIGHT_GROUPS.items()})
-        plant = {**{f"design.{n}": float(v) for n, v in zip(DESIGN_NAMES, designs[0])}, "mode": self._p["mode"]}
+        plant = {**{f"design.{n}": float(v) for n, v in zip(DESIGN_NAMES, designs[0], strict=True)},
+                 "mode": self._p["mode"]}
         return plant, ctl
 
     def _hold_best(self, best_x: np.ndarray) -> None:

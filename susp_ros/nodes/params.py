@@ -191,6 +191,23 @@ def _param_overrides(argv: Sequence[str], node_name: str) -> list[tuple[str, str
     return out
 
 
+def _check_override(key: str, text: str, spec: ParamSpec) -> None:
+    """Raise :class:`ConfigError` unless ``-p key:=text`` (the value read as YAML, as rcl does) fits ``spec``."""
+    import yaml
+
+    try:
+        value = yaml.safe_load(text)
+    except yaml.YAMLError:
+        value = text
+    if isinstance(spec.default, float) and isinstance(value, int) and not isinstance(value, bool):
+        raise ConfigError(f"-p {key}:={text}: {key} is a double parameter; write {float(value)!r}")
+    if isinstance(spec.default, str) and not isinstance(value, str):
+        raise ConfigError(f"-p {key}:={text}: {key} is a string parameter, got {type(value).__name__} "
+                          f"{value!r} (YAML-quote it)")
+    if (reason := spec.check(value)):
+        raise ConfigError(f"-p {key}:={text}: {reason}")
+
+
 def check_params_files(argv: Sequence[str], specs: Iterable[ParamSpec], node_name: str) -> None:
     """Validate ``--params-file`` and ``-p`` arguments before rclpy reads them.
 
@@ -215,17 +232,7 @@ def check_params_files(argv: Sequence[str], specs: Iterable[ParamSpec], node_nam
             if key != "use_sim_time":
                 raise ConfigError(f"-p {key}:={text}: node {node_name!r} has no parameter {key!r}")
             continue
-        try:
-            value = yaml.safe_load(text)
-        except yaml.YAMLError:
-            value = text
-        if isinstance(spec.default, float) and isinstance(value, int) and not isinstance(value, bool):
-            raise ConfigError(f"-p {key}:={text}: {key} is a double parameter; write {float(value)!r}")
-        if isinstance(spec.default, str) and not isinstance(value, str):
-            raise ConfigError(f"-p {key}:={text}: {key} is a string parameter, got {type(value).__name__} "
-                              f"{value!r} (YAML-quote it)")
-        if (reason := spec.check(value)):
-            raise ConfigError(f"-p {key}:={text}: {reason}")
+        _check_override(key, text, spec)
     for f in _params_files(argv):
         load_params_file(f)  # raises ConfigError naming the file
         with open(f) as fh:

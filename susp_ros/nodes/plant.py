@@ -53,12 +53,12 @@ from ..topics import (
     reset_service_name,
 )
 from .base import SuspNode
+from .convert import design_to_msg, failed_result, fill_state, stamp, vehicle_to_msg
 from .lane import Lane
 from .params import FLUSH_SPEC, ParamSpec, core_spec
 from .qos import clock_qos, lockstep_qos, result_qos
 from .runner import run_node
 from .schemas import DESIGN_SPECS, VEHICLE_SPECS
-from .convert import design_to_msg, failed_result, fill_state, stamp, vehicle_to_msg
 
 NODE = "plant"
 _ACC = [OUT["seat_acc"], OUT["body_acc"]]
@@ -123,7 +123,7 @@ _F = TypeVar("_F", bound=Callable[..., Any])
 def _locked(method: _F) -> _F:
     """The method run holding the node's lock (the lockstep lane's re-entrant lock)."""
     @functools.wraps(method)
-    def run(self: "PlantNode", *args: Any) -> Any:
+    def run(self: PlantNode, *args: Any) -> Any:
         with self._lock:
             return method(self, *args)
     return run  # type: ignore[return-value]
@@ -347,42 +347,52 @@ class PlantNode(SuspNode):
                 if lockstep or ep.q_prev is None:
                     return
                 q = ep.q_prev
-            if k > 0:
-                if ep.mode == "active" and (k - 1) % ep.command_every == 0:
-                    f = ep.cmd.pop(k - 1, None)
-                    if f is None:
-                        if lockstep:
-                            return
-                        f = ep.f_prev
-                    ep.f_prev = f
-                ep.stepper.step(ep.q_prev, q, ep.f_prev)
-                ep.road.pop(k - 1, None)
+            if k > 0 and not self._integrate(ep, k, q, lockstep):
+                return
             x = ep.stepper.x[0]
             if not np.all(np.isfinite(x)):
                 self._fail(ep, f"the response diverged at step {k} (non-finite state)")
                 return
             ep.q_prev = q
-            y = outputs(ep.cx, ep.dq, ep.df, x, q, ep.f_prev)
-            acc = y[_ACC]
-            y[_JERK] = backward_jerk(acc[:, None], ep.rate, ep.acc_prev if k > 0 else None)[:, 0]
-            ep.acc_prev = acc
-            t = k * ep.dt
-            msg = VehicleState()
-            msg.header.stamp = stamp(t)
-            msg.header.frame_id = "base_link"
-            msg.episode_id = ep.id
-            msg.step = k
-            self._pub_state.publish(fill_state(msg, y, x))
-            ep.last_progress = time.monotonic()
-            if k % ep.feedback_every == 0 or k == ep.n_steps:
-                fb = RunEpisode.Feedback(progress=k / max(ep.n_steps, 1), sim_time=t, step=k)
-                self._goal_handle.publish_feedback(fb)
+            self._publish_step(ep, k, x, q)
             ep.k += 1
             if ep.k > ep.n_steps:
                 ep.done.set_result(True)
                 return
             if ep.k % ep.clock_every == 0:
                 self._publish_clock(ep.k * ep.dt)
+
+    def _integrate(self, ep: _Episode, k: int, q: np.ndarray, lockstep: bool) -> bool:
+        """Step the plant from k - 1 to k (active: with the command of step k - 1, else the last one when not
+        lockstep); False, having done nothing, while a lockstep command has not arrived."""
+        if ep.mode == "active" and (k - 1) % ep.command_every == 0:
+            f = ep.cmd.pop(k - 1, None)
+            if f is None:
+                if lockstep:
+                    return False
+                f = ep.f_prev
+            ep.f_prev = f
+        ep.stepper.step(ep.q_prev, q, ep.f_prev)
+        ep.road.pop(k - 1, None)
+        return True
+
+    def _publish_step(self, ep: _Episode, k: int, x: np.ndarray, q: np.ndarray) -> None:
+        """Publish the state of step k (outputs, jerk) and, every ``feedback_every`` steps, the goal's feedback."""
+        y = outputs(ep.cx, ep.dq, ep.df, x, q, ep.f_prev)
+        acc = y[_ACC]
+        y[_JERK] = backward_jerk(acc[:, None], ep.rate, ep.acc_prev if k > 0 else None)[:, 0]
+        ep.acc_prev = acc
+        t = k * ep.dt
+        msg = VehicleState()
+        msg.header.stamp = stamp(t)
+        msg.header.frame_id = "base_link"
+        msg.episode_id = ep.id
+        msg.step = k
+        self._pub_state.publish(fill_state(msg, y, x))
+        ep.last_progress = time.monotonic()
+        if k % ep.feedback_every == 0 or k == ep.n_steps:
+            fb = RunEpisode.Feedback(progress=k / max(ep.n_steps, 1), sim_time=t, step=k)
+            self._goal_handle.publish_feedback(fb)
 
     def _publish_clock(self, t: float) -> None:
         self._pub_clock.publish(ClockMsg(clock=stamp(t)))

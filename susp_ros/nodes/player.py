@@ -23,6 +23,7 @@ ack_timeout : double    after the last message wait up to this long for acknowle
 """
 from __future__ import annotations
 
+import contextlib
 import sys
 import threading
 from collections.abc import Sequence
@@ -129,10 +130,8 @@ class _BackgroundSpin:
         self._thread.start()
 
     def _spin(self) -> None:
-        try:
+        with contextlib.suppress(ExternalShutdownException, KeyboardInterrupt):
             self._ex.spin()
-        except (ExternalShutdownException, KeyboardInterrupt):
-            pass
 
     def stop(self) -> None:
         """Stop spinning and wait for the thread."""

@@ -43,6 +43,7 @@ trial_params : string JSON object of the episode's flat parameters, stored in th
 """
 from __future__ import annotations
 
+import contextlib
 import json
 import time
 from collections.abc import Sequence
@@ -351,10 +352,8 @@ class RecorderNode(SuspNode):
     def close_bags(self) -> None:
         """Record what is still queued (up to 2 s), then complete every open bag (idempotent)."""
         if self._sink.open_paths():
-            try:
+            with contextlib.suppress(Exception):  # shutting down: close the bags whatever happens
                 self.drain_all(timeout=2.0)
-            except Exception:  # noqa: BLE001 - shutting down: close the bags whatever happens
-                pass
         self._sink.close_all()
         if (lost := self.lost_counts()) and not self._lost_reported:
             self._lost_reported = True

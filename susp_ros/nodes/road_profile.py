@@ -2,8 +2,8 @@
 
 On ``/road_profile/reset_episode`` it builds the configured road (parameters
 ``road.type`` and ``road.<type>.<key>``; the axle distances a and b of the
-vehicle in the plant's reset request give the wheelbase delay), samples the whole episode with the core (the same samples
-the batch evaluator uses) and then publishes sample k (stamp t_k = k dt) on
+vehicle in the plant's reset request give the wheelbase delay), samples the whole episode with the core (the same
+samples the batch evaluator uses) and then publishes sample k (stamp t_k = k dt) on
 ``/road_input`` as soon as the plant's ``/clock`` has reached t_k - lookahead
 (``lookahead`` steps, default 200): the plant never waits for the road, and
 the road stays close to sim time for anyone watching.
@@ -17,15 +17,15 @@ from susp_interfaces.srv import ResetEpisode
 
 from ..config import road_from_flat
 from ..core import road as road_mod
-from ..errors import SuspError
 from ..dds import flush, wait_matched
+from ..errors import SuspError
 from ..topics import TOPIC_CLOCK, TOPIC_ROAD, reset_service_name
 from .base import SuspNode
+from .convert import stamp, stamp_to_sec
 from .params import FLUSH_SPEC, ParamSpec
 from .qos import lockstep_qos, small_qos
 from .runner import run_node
 from .schemas import ROAD_SPECS
-from .convert import stamp, stamp_to_sec
 
 NODE = "road_profile"
 

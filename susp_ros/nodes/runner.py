@@ -1,6 +1,7 @@
 """``run_node``: the ``main()`` of every susp_ros node: start-up checks, spin, clean shutdown."""
 from __future__ import annotations
 
+import contextlib
 import os
 import signal
 import sys
@@ -69,10 +70,8 @@ def run_node(factory: Callable[[], Node], specs: Iterable[ParamSpec], node_name:
             raise
     finally:
         if node is not None:
-            try:
+            with contextlib.suppress(Exception):  # already shutting down
                 node.destroy_node()
-            except Exception:  # noqa: BLE001 - already shutting down
-                pass
         rclpy.try_shutdown()
         stop.restore()
     return code

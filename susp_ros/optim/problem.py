@@ -366,14 +366,15 @@ class BatchEvaluator:
         X = self.space.check(X)
         if self.space.with_lqr:
             D, W = self.space.split_batch(X, np.asarray(self.cfg.lqr_log_weights, dtype=float))
-            out = evaluate(D, self.cfg, lqr_log_weights=W).to_dicts()
             nd = len(DESIGN_NAMES)
-            for r, x in zip(out, X, strict=True):
-                r["lqr_log_weights"] = {g: float(x[nd + k]) for k, g in enumerate(self.space.lqr_groups)}
-            return out
+            # a trial's record: the design's result and the LQR weights it was evaluated with
+            return [{**r, "lqr_log_weights": {g: float(x[nd + k]) for k, g in enumerate(self.space.lqr_groups)}}
+                    for r, x in zip(evaluate(D, self.cfg, lqr_log_weights=W).to_dicts(), X, strict=True)]
         if self.space.law_names:
-            return evaluate(X[:, :len(DESIGN_NAMES)], self.cfg, law_values=self.space.law_values(X)).to_dicts()
-        return evaluate(X, self.cfg).to_dicts()
+            res = evaluate(X[:, :len(DESIGN_NAMES)], self.cfg, law_values=self.space.law_values(X))
+        else:
+            res = evaluate(X, self.cfg)
+        return [dict(r) for r in res.to_dicts()]  # EvaluateFn's plain dicts (DesignResult is a TypedDict)
 
 
 def batch_evaluate_fn(mode: str = "passive", cfg: Any = None, space: SearchSpace | None = None) -> BatchEvaluator:

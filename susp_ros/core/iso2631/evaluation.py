@@ -38,7 +38,7 @@ is reported sufficient: there is nothing to add to ``a_w = 0``.
 """
 from __future__ import annotations
 
-from typing import Any, Final, Union
+from typing import Any, Final
 
 import numpy as np
 import numpy.typing as npt
@@ -62,7 +62,7 @@ __all__ = [
     "RunningAssessment",
 ]
 
-Metric = Union[float, FloatArray]
+Metric = float | FloatArray
 
 #: ISO 2631-1:1997 Annex C comfort reactions (public transport), overlapping
 #: bands in m/s^2 as (label, lower, upper); ``None`` = open end.  The first

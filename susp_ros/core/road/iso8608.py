@@ -17,8 +17,21 @@ import numpy as np
 
 from ...errors import ConfigError
 from ..rules import Rule
-from .base import AXLE, DEFAULT_A, DEFAULT_B, SPEED, TWO_PI, Road, as_time, choice, integer
-from .base import normalise_floats, readonly, rule, set_field
+from .base import (
+    AXLE,
+    DEFAULT_A,
+    DEFAULT_B,
+    SPEED,
+    TWO_PI,
+    Road,
+    as_time,
+    choice,
+    integer,
+    normalise_floats,
+    readonly,
+    rule,
+    set_field,
+)
 
 __all__ = ["ISO8608_CLASSES", "ISO8608_N0", "ISO8608Road"]
 

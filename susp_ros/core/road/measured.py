@@ -12,8 +12,19 @@ import numpy as np
 
 from ...errors import ConfigError, RoadFileError
 from ..rules import Rule
-from .base import AXLE, DEFAULT_A, DEFAULT_B, SPEED, START_TIME, Road, as_time, choice, normalise_floats
-from .base import readonly, set_field
+from .base import (
+    AXLE,
+    DEFAULT_A,
+    DEFAULT_B,
+    SPEED,
+    START_TIME,
+    Road,
+    as_time,
+    choice,
+    normalise_floats,
+    readonly,
+    set_field,
+)
 
 if TYPE_CHECKING:
     from scipy.interpolate import PPoly
@@ -192,7 +203,8 @@ def _read_rows(name: str) -> tuple[list[str] | None, int, list[tuple[int, list[s
     Empty lines and lines starting with ``#`` are skipped; header cells are stripped and lower-cased.
     """
     try:
-        fh = open(name, newline="", encoding="utf-8-sig")
+        # SIM115: entered by ``with fh:`` below; opened apart so that only open()'s OSError reads "cannot open"
+        fh = open(name, newline="", encoding="utf-8-sig")  # noqa: SIM115
     except OSError as exc:
         raise _fail(name, None, f"cannot open road profile file ({exc.strerror or exc})") from exc
     header: list[str] | None = None
@@ -252,7 +264,7 @@ def read_profile_csv(name: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     for i, (line, row) in enumerate(rows):
         if len(row) != len(header):
             raise _fail(name, line, f"expected {len(header)} cells, found {len(row)}")
-        for j, (col, k) in enumerate(zip(wanted, idx)):
+        for j, (col, k) in enumerate(zip(wanted, idx, strict=True)):
             cell = row[k].strip()
             try:
                 v = float(cell)

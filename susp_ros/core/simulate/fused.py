@@ -85,7 +85,7 @@ def fused_modal_metrics(disc: DiscreteModel, q: np.ndarray, K: np.ndarray | None
     skip = set(skip_rows) | (set() if active else set(force_rows) | set(rate_rows))
     prim = [i for i in range(r) if i not in skip and i not in frows]
     parts = [np.concatenate([C[:, prim] @ V, Dq[:, prim]], axis=2)]
-    if active:
+    if K is not None:  # active
         parts.append(np.concatenate([-(K @ V), np.zeros((P, K.shape[1], m))], axis=2))
     CaugT = np.ascontiguousarray(np.concatenate(parts, axis=1).transpose(0, 2, 1))  # (P, n + m, r')
     DfA = np.ascontiguousarray(Df[:, prim] if active else np.zeros((P, len(prim), 1)))  # force c -> column c

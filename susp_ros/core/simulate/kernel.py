@@ -10,12 +10,17 @@ from __future__ import annotations
 
 import types
 from collections.abc import Callable
+from typing import Any, cast
 
 import numba
 import numpy as np
-from numba.cpython.unsafe.tuple import tuple_setitem
+from numba.cpython.unsafe.tuple import tuple_setitem as _tuple_setitem
 
 __all__ = ["kernel"]
+
+#: numba's intrinsic (the same object, which the jitted code resolves): its stub's signature includes the
+#: typing context, so mypy would reject the calls ``tuple_setitem(tup, idx, val)`` the kernel makes
+tuple_setitem = cast(Callable[..., Any], _tuple_setitem)
 
 _KERNELS: dict[bool, Callable[..., None]] = {}
 
@@ -71,8 +76,9 @@ def iso_step(a, w, jl, st, ring, pos):  # pragma: no cover - compiled
     return jl, st
 
 
-def _episode(Dm, BmT, QQb, Qb, CaugT, DfA, nf, slot, acc_cols, jerk_slots, sos, zf0, fs, nt, n1, diverged,
-             rate_cols, out_max, out_stats, out_fin, out_force):  # pragma: no cover - compiled
+def _episode(  # noqa: C901 - the compiled kernel: one loop nest per design, kept whole for numba (states in registers)
+        Dm, BmT, QQb, Qb, CaugT, DfA, nf, slot, acc_cols, jerk_slots, sos, zf0, fs, nt, n1, diverged,
+        rate_cols, out_max, out_stats, out_fin, out_force):  # pragma: no cover - compiled
     """One design after another (``prange``): the whole episode, block by block, time-major.
 
     Per design p and time block (rows = samples): modal inputs

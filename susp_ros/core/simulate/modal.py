@@ -70,7 +70,7 @@ def modal_blocks(Phi: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, n
             col += 2
             blk += 1
         real = real[np.argsort(lp[real].real)]
-        for a, b in zip(real[0::2], real[1::2]):
+        for a, b in zip(real[0::2], real[1::2], strict=True):
             V[p, :, col] = vp[:, a].real
             V[p, :, col + 1] = vp[:, b].real
             D[p, blk] = [[lp[a].real, 0.0], [0.0, lp[b].real]]
@@ -185,7 +185,7 @@ def modal_response(disc: DiscreteModel, q: np.ndarray, K: np.ndarray | None, C: 
         nb = min(block, n1 - k0)
         W = (qq[k0:k0 + nb] @ Bflat).reshape(nb, P, n)
         X = np.empty((P, width, nb))  # [z[k]; z[k-1]; q[k]] per design
-        for g, (pw, ip) in zip(groups, powers):
+        for g, (pw, ip) in zip(groups, powers, strict=True):
             Wa, Wb = W[:, g, 0::2], W[:, g, 1::2]
             Za = np.empty((nb, len(g), h))
             Zb = np.empty((nb, len(g), h))

@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 import threading
 import time
+from itertools import pairwise
 
 import pytest
 
@@ -97,8 +98,8 @@ def test_external_subscriber_sees_every_state_in_order(graph):
     stamps = [s[2] for s in mine]
     assert steps[0] > 0, "the subscriber should have joined mid-run"
     assert steps[-1] == 10000
-    assert all(b == a + 1 for a, b in zip(steps, steps[1:], strict=True)), "gap in the state sequence"
-    assert all(b > a for a, b in zip(stamps, stamps[1:], strict=True)), "stamps not strictly increasing"
+    assert all(b == a + 1 for a, b in pairwise(steps)), "gap in the state sequence"
+    assert all(b > a for a, b in pairwise(stamps)), "stamps not strictly increasing"
 
 
 def test_parameters_rejected_with_reason_and_change_takes_effect(graph):

@@ -8,6 +8,7 @@ import subprocess
 import sys
 import time
 import uuid
+from itertools import pairwise
 from pathlib import Path
 
 import pytest
@@ -46,7 +47,7 @@ def test_same_seed_same_result_and_progress_is_published(tmp_path):
     assert r1["best_x"] == r2["best_x"] and r1["best_objective"] == r2["best_objective"]
     assert r3["best_x"] != r1["best_x"]
     assert seen and seen[-1][1] == 64
-    assert all(b[2] <= a[2] for a, b in zip(seen, seen[1:], strict=True)), "best objective must not increase"
+    assert all(b[2] <= a[2] for a, b in pairwise(seen)), "best objective must not increase"
 
 
 @pytest.mark.timeout(900)  # two optimisations, the resumed one may take 300 s

@@ -5,26 +5,18 @@ loop, the controller node and the message round trips).
 """
 from __future__ import annotations
 
-import numpy as np
 import pytest
+from nodetest_util import compare_live_batch
 
 from susp_ros.core.control import law_params, plant_designs
 from susp_ros.core.evaluate import EpisodeConfig, evaluate_one
 from susp_ros.core.params import PAPER_DESIGNS, Design
 
 DESIGN = PAPER_DESIGNS["paper-ga-passive"]
-KEYS = ("seat_wrms", "body_wrms", "seat_acc_max", "seat_jerk_max", "body_jerk_max", "pitch_max_rad", "roll_max_rad",
-        "seat_vdv", "seat_mtvv", "objective")
-CORNERS = ("travel_max", "tyre_defl_max", "wheel_disp_max", "actuator_force_max", "actuator_force_rms",
-           "actuator_power_mean", "actuator_power_max")
 
 
 def _compare(live: dict, batch: dict, rtol: float = 1e-9) -> None:
-    assert live["error"] is None, live["error"]
-    for k in KEYS:
-        assert live[k] == pytest.approx(batch[k], rel=rtol, abs=1e-12), k
-    for k in CORNERS:
-        np.testing.assert_allclose(live[k], batch[k], rtol=rtol, atol=1e-12, err_msg=k)
+    compare_live_batch(live, batch, rtol)
     assert live["design"] == pytest.approx(batch["design"])
 
 

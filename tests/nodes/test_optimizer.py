@@ -12,6 +12,7 @@ from itertools import pairwise
 from pathlib import Path
 
 import pytest
+from nodetest_util import batch_and_graph_trials
 
 from susp_ros.commands.optimize_cmd import optimize
 from susp_ros.optim import read_trial_log
@@ -25,11 +26,7 @@ def _susp(*args: str, env=None) -> subprocess.Popen:
 
 def test_batch_and_graph_backends_give_identical_metrics(tmp_path):
     kw = dict(pop_size=4, duration=2.0)
-    a = optimize("ga", "active", 3, 8, backend="batch", log=str(tmp_path / "a.jsonl"), **kw)
-    b = optimize("ga", "active", 3, 8, backend="graph", log=str(tmp_path / "b.jsonl"), **kw)
-    _, ta, _ = read_trial_log(tmp_path / "a.jsonl")
-    _, tb, _ = read_trial_log(tmp_path / "b.jsonl")
-    assert len(ta) == len(tb) == 8
+    a, b, ta, tb = batch_and_graph_trials(optimize, tmp_path, **kw)
     for x, y in zip(ta, tb, strict=True):
         assert list(x.x) == list(y.x)
         for k in ("seat_wrms", "body_jerk_max", "objective"):

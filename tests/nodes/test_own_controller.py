@@ -14,23 +14,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from nodetest_util import batch_and_graph_trials, compare_live_batch
 
 from susp_ros.core import evaluate as ev
 from susp_ros.core.evaluate import EpisodeConfig, evaluate_one
 from susp_ros.core.params import PAPER_DESIGNS
-
-KEYS = ("seat_wrms", "body_wrms", "seat_acc_max", "seat_jerk_max", "body_jerk_max", "pitch_max_rad", "roll_max_rad",
-        "seat_vdv", "seat_mtvv", "objective")
-CORNERS = ("travel_max", "tyre_defl_max", "wheel_disp_max", "actuator_force_max", "actuator_force_rms",
-           "actuator_power_mean", "actuator_power_max")
-
-
-def _compare(live: dict, batch: dict, rtol: float = 1e-9) -> None:
-    assert live["error"] is None, live["error"]
-    for k in KEYS:
-        assert live[k] == pytest.approx(batch[k], rel=rtol, abs=1e-12), k
-    for k in CORNERS:
-        np.testing.assert_allclose(live[k], batch[k], rtol=rtol, atol=1e-12, err_msg=k)
 
 ROOT = Path(__file__).resolve().parents[2]
 DESIGN = PAPER_DESIGNS["paper-ga-passive"]
@@ -57,21 +45,16 @@ def test_example_pd_controller_in_place_of_the_controller(tmp_path, monkeypatch)
         return np.broadcast_to(K, (A.shape[0], 4, 16)).copy(), [None] * A.shape[0]
     monkeypatch.setattr(ev.lqr_mod, "lqr_gains", gains)
     batch = evaluate_one(DESIGN, EpisodeConfig(mode="active", duration=2.0))
-    _compare(live, batch)
+    compare_live_batch(live, batch)
     assert min(live["actuator_force_max"]) > 1.0
 
 
 def test_optimize_a_law_batch_and_graph_backends_agree(tmp_path):
     from susp_ros.commands.optimize_cmd import optimize
     from susp_ros.core.control import OPT_BOUNDS
-    from susp_ros.optim import read_trial_log
 
     kw = dict(pop_size=4, duration=1.0, controller="semi_skyhook")
-    a = optimize("ga", "active", 3, 8, backend="batch", log=str(tmp_path / "a.jsonl"), **kw)
-    b = optimize("ga", "active", 3, 8, backend="graph", log=str(tmp_path / "b.jsonl"), **kw)
-    _, ta, _ = read_trial_log(tmp_path / "a.jsonl")
-    _, tb, _ = read_trial_log(tmp_path / "b.jsonl")
-    assert len(ta) == len(tb) == 8
+    a, b, ta, tb = batch_and_graph_trials(optimize, tmp_path, **kw)
     for x, y in zip(ta, tb, strict=True):
         assert list(x.x) == list(y.x) and len(x.x) == 9
         for k in ("seat_wrms", "objective"):

@@ -95,18 +95,22 @@ def make_messages():
     return {"vehicle_state": vs, "road": road}
 '''
 
-SUBSCRIBER = r'''
-import json, sys, time
+#: what both scripts start with: argv[1] (the fields module's directory) on the path, rclpy, one node
+#: (argv[0] names it) and the reliable keep-last-10 QoS both sides use
+PRELUDE = r'''
+import json, os, sys, time
 sys.path.insert(0, sys.argv[1])
 import rclpy
 from rclpy.qos import QoSProfile, ReliabilityPolicy, HistoryPolicy
 from susp_interfaces.msg import RoadInput, VehicleState
-from fields import dump
-
-out_path, ready_path, timeout = sys.argv[2], sys.argv[3], float(sys.argv[4])
+from fields import dump, make_messages
 rclpy.init()
-node = rclpy.create_node("dds_test_subscriber")
+node = rclpy.create_node("dds_test_" + os.path.basename(sys.argv[0]).removesuffix(".py"))
 qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
+'''
+
+SUBSCRIBER = PRELUDE + r'''
+out_path, ready_path, timeout = sys.argv[2], sys.argv[3], float(sys.argv[4])
 got = {}
 node.create_subscription(VehicleState, "dds_test/vehicle_state",
                          lambda m: got.setdefault("vehicle_state", dump(m)), qos)
@@ -122,23 +126,12 @@ if len(got) < 2:
     sys.exit(3)
 with open(out_path + ".tmp", "w") as f:
     json.dump(got, f)
-import os
 os.replace(out_path + ".tmp", out_path)
 print("subscriber: received", sorted(got))
 '''
 
-PUBLISHER = r'''
-import json, os, sys, time
-sys.path.insert(0, sys.argv[1])
-import rclpy
-from rclpy.qos import QoSProfile, ReliabilityPolicy, HistoryPolicy
-from susp_interfaces.msg import RoadInput, VehicleState
-from fields import dump, make_messages
-
+PUBLISHER = PRELUDE + r'''
 sent_path, stop_path, timeout = sys.argv[2], sys.argv[3], float(sys.argv[4])
-rclpy.init()
-node = rclpy.create_node("dds_test_publisher")
-qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
 pub_vs = node.create_publisher(VehicleState, "dds_test/vehicle_state", qos)
 pub_road = node.create_publisher(RoadInput, "dds_test/road", qos)
 msgs = make_messages()

@@ -180,11 +180,16 @@ def _optimize_on(host: str, env: dict[str, str], log: Path, budget: int, extra: 
                             env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
+def _local_reference(tmp_path: Path, budget: int) -> tuple[Path, Path, dict]:
+    """The run on one machine the remote runs must reproduce: its trial log, the remote run's log path, result."""
+    ref_log, log = tmp_path / "ref.jsonl", tmp_path / "remote.jsonl"
+    return ref_log, log, optimize("ga", "passive", 1, budget, pop_size=20, duration=10.0, log=str(ref_log))
+
+
 @pytest.mark.timeout(600)  # its optimisation may take 300 s
 def test_remote_evaluators_only_give_the_local_result(hosts, tmp_path):
     a, b = hosts
-    ref_log, log = tmp_path / "ref.jsonl", tmp_path / "remote.jsonl"
-    ref = optimize("ga", "passive", 1, 400, pop_size=20, duration=10.0, log=str(ref_log))
+    ref_log, log, ref = _local_reference(tmp_path, 400)
     env = _host_env(46)
     ev = _start(_in(b, _evaluator_args("evaluator_h2", duration=10.0)), env, tmp_path / "h2.log")
     try:
@@ -204,8 +209,7 @@ def test_remote_evaluators_only_give_the_local_result(hosts, tmp_path):
 @pytest.mark.timeout(600)  # its optimisation may take 300 s
 def test_remote_evaluator_killed_mid_run_is_survived(hosts, tmp_path):
     a, b = hosts
-    ref_log, log = tmp_path / "ref.jsonl", tmp_path / "remote.jsonl"
-    ref = optimize("ga", "passive", 1, 800, pop_size=20, duration=10.0, log=str(ref_log))
+    ref_log, log, ref = _local_reference(tmp_path, 800)
     env = _host_env(47)
     evs = [_start(_in(b, _evaluator_args(n, duration=10.0)), env, tmp_path / f"{n}.log")
            for n in ("evaluator_h2a", "evaluator_h2b")]

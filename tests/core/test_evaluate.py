@@ -387,6 +387,7 @@ def run_susp(*args: str) -> subprocess.CompletedProcess:
                           capture_output=True, text=True, timeout=120)
 
 
+@pytest.mark.e2e  # `susp eval --json` in a subprocess, as a user runs it
 @pytest.mark.parametrize("name", ["paper-sa-active"])
 def test_susp_eval_json(name):
     p = run_susp("eval", "--design", name, "--json", "--duration", "2")

@@ -15,7 +15,7 @@ lint: setup
 test: setup
 	@bash scripts/run_tests.sh $(PYTEST_ARGS)
 
-# the pure tier alone (no ROS process): seconds
+# the in-process tier alone (no ROS process, no subprocess command): about a minute here
 test-core: setup
 	@bash scripts/run_tests.sh -m core $(PYTEST_ARGS)
 

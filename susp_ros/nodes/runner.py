@@ -73,7 +73,9 @@ def run_node(factory: Callable[[], Node], specs: Iterable[ParamSpec], node_name:
             with contextlib.suppress(Exception):  # already shutting down
                 node.destroy_node()
         rclpy.try_shutdown()
-        stop.restore()
+        # the handlers stay: rclpy's own, chained to ours, may still be installed (a context shut down by
+        # the signal is not uninstalled by try_shutdown), and overwriting them under it aborted the
+        # optimizer at exit once ('terminate called without an active exception')
     return code
 
 
@@ -98,9 +100,4 @@ class _StopSignals:
         self.received = True
         if first:
             raise KeyboardInterrupt
-
-    def restore(self) -> None:
-        for sig, old in self._old.items():
-            signal.signal(sig, old)
-        self._old.clear()
 

@@ -89,11 +89,10 @@ class _StopSignals:
 
     def __init__(self) -> None:
         self.received = False
-        self._old: dict[int, Any] = {}
         if threading.current_thread() is not threading.main_thread():
             return  # signal handlers can only be set in the main thread (in-process tests)
         for sig in (signal.SIGINT, signal.SIGTERM):
-            self._old[sig] = signal.signal(sig, self._handle)
+            signal.signal(sig, self._handle)
 
     def _handle(self, signum: int, frame: Any) -> None:
         first = not self.received

@@ -1,7 +1,7 @@
 """Tests of susp_ros.core.frequency against oracles we did not write.
 
-* python-control ``frequency_response`` / ``dcgain`` and ``scipy.signal.freqresp`` of the same
-  state space;
+* python-control ``frequency_response`` / ``dcgain`` of the same state space, and the resolvent
+  solved by scipy's LU at each frequency;
 * closed forms: the seat as a single-DOF base-excited oscillator (any design, any feedback
   law), the symmetric car on an in-phase road as a quarter car carrying the seat;
 * statics: at 0 Hz the passive car follows an in-phase road exactly;
@@ -15,7 +15,7 @@ import math
 
 import numpy as np
 import pytest
-from scipy import signal, stats
+from scipy import stats
 
 from susp_ros.core import frequency as fq
 from susp_ros.core import lqr
@@ -91,18 +91,30 @@ def test_closed_loop_output_rows_are_the_models():
     assert np.allclose(C[0, 4], -K[3])
 
 
-@pytest.mark.filterwarnings("ignore::scipy.signal.BadCoefficients")  # scipy's polynomial form, see below
-def test_frf_equals_scipy_freqresp_siso():
+def test_frf_equals_scipy_linear_solve_siso():
+    """H(jw) = C (jw I - A)^-1 B + D by scipy's LU solve, one path at a time.
+
+    scipy's ``signal.freqresp`` was the oracle here once: it evaluates a StateSpace through its
+    zeros/poles form, computed from the characteristic polynomial of a 16-state system, whose
+    accuracy depends on the machine's LAPACK (a fresh machine gave 1.3e-4 at 1.1 Hz where this one
+    gave 1e-5). The resolvent solved by LU at each frequency is backward stable: its error is
+    eps times the condition number of (jw I - A), computed below and used as the bound.
+    """
+    from scipy import linalg
+
     m = build_model(V, [GP])
     f = np.array([0.3, 1.1, 4.9, 10.2, 33.0])
     frf = fq.frequency_response(m, f)
     A, B, C, D = fq.closed_loop(m, None, fq.FRF_OUTPUTS)
+    n = A.shape[-1]
     for out, inp in (("seat_acc", "FR"), ("pitch_acc", "RL"), ("tyre_load_FL", "FL"), ("travel_RR", "FL")):
         i, j = fq.FRF_OUTPUTS.index(out), fq.FRF_INPUTS.index(inp)
-        ss = signal.StateSpace(A[0], B[0][:, [j]], C[0][[i]], D[0][[i]][:, [j]])
-        _, h = signal.freqresp(ss, w=2 * np.pi * f)
-        # scipy evaluates a StateSpace through its polynomial (zeros/poles) form: good to ~1e-5 for 16 states
-        assert np.allclose(frf.get(out, inp), h, rtol=1e-4, atol=1e-8 * np.max(np.abs(h)))
+        for w, got in zip(2 * np.pi * f, frf.get(out, inp), strict=True):
+            Z = 1j * w * np.eye(n) - A[0]
+            h = C[0][i] @ linalg.solve(Z, B[0][:, j]) + D[0][i, j]
+            scale = np.abs(C[0][i]) @ np.abs(linalg.solve(Z, B[0][:, j])) + abs(D[0][i, j])
+            bound = 1e3 * np.finfo(float).eps * np.linalg.cond(Z) * scale
+            assert abs(got - h) <= bound, (out, inp, w / (2 * np.pi), abs(got - h), bound)
 
 
 def test_population_is_vectorised_and_independent():

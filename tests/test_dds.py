@@ -19,6 +19,7 @@ import time
 from pathlib import Path
 
 import pytest
+from waiting import poll_until
 
 from susp_ros.rosenv import ros_env
 
@@ -234,13 +235,8 @@ def test_test_values_are_distinct_and_cover_every_field(scripts):
 
 
 def _wait_for(path: Path, proc: subprocess.Popen, deadline: float) -> bool:
-    while time.monotonic() < deadline:
-        if path.exists():
-            return True
-        if proc.poll() is not None:
-            return path.exists()
-        time.sleep(0.05)
-    return False
+    poll_until(lambda: path.exists() or proc.poll() is not None, deadline - time.monotonic())
+    return path.exists()
 
 
 def test_custom_messages_cross_processes_intact(scripts: Path):

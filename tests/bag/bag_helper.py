@@ -32,11 +32,13 @@ from typing import Any
 
 ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "tests"))
 
 import rclpy  # noqa: E402
 from rclpy.node import Node  # noqa: E402
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 from rclpy.serialization import serialize_message  # noqa: E402
+from waiting import poll_until, sleep_until, spin_for  # noqa: E402
 
 LOCKSTEP = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10000, reliability=ReliabilityPolicy.RELIABLE)
 RESULT = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
@@ -44,19 +46,16 @@ RESULT = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=Relia
 
 
 def _wait_matched(node: Node, pubs: list[Any], timeout: float = 15.0) -> None:
-    end = time.monotonic() + timeout
-    while any(p.get_subscription_count() < 1 for p in pubs):
-        if time.monotonic() > end:
-            raise SystemExit(f"bag_helper: no subscriber matched within {timeout:.0f} s")
-        rclpy.spin_once(node, timeout_sec=0.02)
+    if not poll_until(lambda: all(p.get_subscription_count() >= 1 for p in pubs), timeout,
+                      step=lambda: rclpy.spin_once(node, timeout_sec=0.02)):
+        raise SystemExit(f"bag_helper: no subscriber matched within {timeout:.0f} s")
 
 
 def _finish(node: Node, pubs: list[Any]) -> None:
     for p in pubs:
         p.wait_for_all_acked(rclpy.duration.Duration(seconds=10))
-    end = time.monotonic() + 0.3
-    while time.monotonic() < end:
-        rclpy.spin_once(node, timeout_sec=0.05)
+    # acked: every reader has the data; a short window lets this process answer the last heartbeats
+    spin_for(0.3, lambda: rclpy.spin_once(node, timeout_sec=0.05))
 
 
 def _stamp(msg: Any, ns: int) -> None:
@@ -124,8 +123,7 @@ def mixed(args: argparse.Namespace) -> None:
             if not args.no_out:
                 out.append((topic, MIXED_TYPES[topic], data.hex()))
         if period:
-            while time.monotonic() < t0 + (k + 1) * period:
-                time.sleep(0.0002)
+            sleep_until(t0 + (k + 1) * period)
     _finish(node, list(pubs.values()))
     if not args.no_result:
         data = serialize_message(mixed_result(args.episode, args.count))

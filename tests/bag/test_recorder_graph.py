@@ -16,12 +16,12 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
-import time
 from pathlib import Path
 from typing import Any
 
 import pytest
 from bagtest_util import susp
+from waiting import poll_until, spin_for
 
 from susp_ros.bag.process import wait_for_bag
 
@@ -72,12 +72,9 @@ def test_sim_time_recorder_closes_bags_and_late_subscriber_gets_latest_result(
         qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
         node.create_subscription(EpisodeResult, "/episode_result", lambda m: got.append(m.episode_id), qos)
-        end = time.monotonic() + 10
-        while time.monotonic() < end and not got:
-            rclpy.spin_once(node, timeout_sec=0.05)
-        t1 = time.monotonic()  # anything else replayed would come right after
-        while time.monotonic() - t1 < 0.5:
-            rclpy.spin_once(node, timeout_sec=0.05)
+        spin = lambda: rclpy.spin_once(node, timeout_sec=0.05)  # noqa: E731
+        poll_until(lambda: got, 10, step=spin)
+        spin_for(0.5, spin)  # anything else replayed would come right after
         node.destroy_node()
         assert got and got[0] == episodes[-1], got
         assert got == [episodes[-1]], got  # the history holds the latest result only

@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from waiting import poll_until
 
 from susp_ros.commands.optimize_cmd import optimize
 from susp_ros.config import config_dir
@@ -88,12 +89,9 @@ def test_discovered_evaluators_give_the_local_result_and_a_late_one_is_used(tmp_
 
         def join_late() -> None:
             nonlocal late
-            t0 = time.monotonic()
-            while time.monotonic() - t0 < 120:
-                if log.exists() and len(log.read_text().splitlines()) > 41:  # two generations done
-                    late = _start(_evaluator_args("evaluator_late", "/h2"), env, tmp_path / "late.log")
-                    return
-                time.sleep(0.02)
+            if poll_until(lambda: log.exists() and len(log.read_text().splitlines()) > 41, 120,  # two generations
+                          poll=0.02):
+                late = _start(_evaluator_args("evaluator_late", "/h2"), env, tmp_path / "late.log")
 
         th = threading.Thread(target=join_late)
         th.start()
@@ -216,13 +214,10 @@ def test_remote_evaluator_killed_mid_run_is_survived(hosts, tmp_path):
     killed_at = None
     try:
         p = _optimize_on(a, env, log, 800, ["--min-evaluators", "2"])
-        t0 = time.monotonic()
-        while time.monotonic() - t0 < 200 and p.poll() is None:
-            if log.exists() and len(log.read_text().splitlines()) > 101:  # five generations done
-                killed_at = len(log.read_text().splitlines()) - 1
-                os.killpg(evs[1].pid, signal.SIGKILL)
-                break
-            time.sleep(0.01)
+        if poll_until(lambda: p.poll() is not None or (log.exists() and len(log.read_text().splitlines()) > 101),
+                      200, poll=0.01) and p.poll() is None:  # five generations done
+            killed_at = len(log.read_text().splitlines()) - 1
+            os.killpg(evs[1].pid, signal.SIGKILL)
         out, err = p.communicate(timeout=300)
     finally:
         for e in evs:

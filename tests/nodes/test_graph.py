@@ -8,10 +8,10 @@ from __future__ import annotations
 
 import math
 import threading
-import time
 from itertools import pairwise
 
 import pytest
+from waiting import poll_until
 
 from susp_ros.core.evaluate import EpisodeConfig, evaluate_one
 from susp_ros.core.params import PAPER_DESIGNS
@@ -84,9 +84,7 @@ def test_external_subscriber_sees_every_state_in_order(graph):
         r = graph.run_episode(777, 10.0, feedback=join_late)
         # the samples are in the subscriber's DDS queue (the plant's flush waited for its
         # acknowledgement); give this process's Python executor the time to take them all
-        t_end = time.monotonic() + 60.0
-        while time.monotonic() < t_end and not (seen and seen[-1][:2] == (777, 10000)):
-            time.sleep(0.05)
+        poll_until(lambda: seen and seen[-1][:2] == (777, 10000), 60.0)
     finally:
         stop.set()
         th.join(10)

@@ -6,13 +6,13 @@ import os
 import signal
 import subprocess
 import sys
-import time
 import uuid
 from itertools import pairwise
 from pathlib import Path
 
 import pytest
 from nodetest_util import batch_and_graph_trials
+from waiting import poll_until, wait_until
 
 from susp_ros.commands.optimize_cmd import optimize
 from susp_ros.optim import read_trial_log
@@ -54,11 +54,7 @@ def test_killed_run_resumes_to_the_uninterrupted_result(tmp_path):
     args = ["optimize", "--method", "ga", "--mode", "passive", "--seed", "5", "--budget", "200",
             "--pop-size", "20", "--duration", "2", "--log", str(log), "--json"]
     p = _susp(*args)
-    t0 = time.monotonic()
-    while time.monotonic() - t0 < 120:
-        if log.exists() and len(log.read_text().splitlines()) > 61:  # header + 3 generations
-            break
-        time.sleep(0.05)
+    poll_until(lambda: log.exists() and len(log.read_text().splitlines()) > 61, 120)  # header + 3 generations
     p.send_signal(signal.SIGKILL)
     p.wait()
     n_logged = len(read_trial_log(log)[1])
@@ -99,20 +95,22 @@ def test_evaluator_death_is_survived_with_the_other_evaluator(tmp_path):
     log = tmp_path / "t.jsonl"
     p = _susp("optimize", "--method", "ga", "--mode", "passive", "--seed", "2", "--budget", "240",
               "--pop-size", "20", "--duration", "2", "--evaluators", "2", "--log", str(log), "--json", env=env)
-    victim = None
-    t0 = time.monotonic()
-    while time.monotonic() - t0 < 120 and victim is None:
-        if log.exists() and len(log.read_text().splitlines()) > 41:
-            for d in Path("/proc").iterdir():
-                if not d.name.isdigit():
-                    continue
-                try:
-                    if marker.encode() in (d / "environ").read_bytes() and \
-                            b"__node:=evaluator_1" in (d / "cmdline").read_bytes():
-                        victim = int(d.name)
-                except OSError:
-                    continue
-        time.sleep(0.05)
+
+    def evaluator_1() -> int | None:
+        """The pid of this run's evaluator_1 once two generations are logged, else None."""
+        if not (log.exists() and len(log.read_text().splitlines()) > 41):
+            return None
+        for d in Path("/proc").iterdir():
+            try:
+                if d.name.isdigit() and marker.encode() in (d / "environ").read_bytes() and \
+                        b"__node:=evaluator_1" in (d / "cmdline").read_bytes():
+                    return int(d.name)
+            except OSError:
+                continue
+        return None
+
+    wait_until(lambda: evaluator_1() is not None, 120, "two logged generations and evaluator_1's process")
+    victim = evaluator_1()
     assert victim is not None
     os.kill(victim, signal.SIGKILL)
     out, err = p.communicate(timeout=300)

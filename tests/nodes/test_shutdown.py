@@ -13,6 +13,7 @@ import time
 from pathlib import Path
 
 import pytest
+from waiting import poll_until, wait_until
 
 from susp_ros.config import config_dir
 from susp_ros.core.params import PAPER_DESIGNS
@@ -36,12 +37,8 @@ def _params() -> list[str]:
 
 
 def _wait_line(log: Path, text: str, timeout: float = 60.0) -> None:
-    t0 = time.monotonic()
-    while time.monotonic() - t0 < timeout:
-        if log.exists() and text in log.read_text(errors="replace"):
-            return
-        time.sleep(0.02)
-    raise AssertionError(f"{text!r} not in {log} within {timeout} s")
+    wait_until(lambda: log.exists() and text in log.read_text(errors="replace"), timeout, f"{text!r} in {log}",
+               poll=0.02)
 
 
 def test_idle_evaluator_sigint_repeated(tmp_path):
@@ -58,6 +55,7 @@ def test_idle_evaluator_sigint_repeated(tmp_path):
 
 def test_evaluator_sigint_mid_batch(tmp_path):
     import rclpy
+    from action_msgs.msg import GoalStatus
     from rclpy.action import ActionClient
     from susp_interfaces.action import EvaluateDesigns
     from susp_interfaces.msg import Design as DesignMsg
@@ -75,18 +73,23 @@ def test_evaluator_sigint_mid_batch(tmp_path):
             p = NodeProcess("evaluator", [*_params(), "-r", f"__node:=evaluator_b{i}", "-p", "duration:=10.0"],
                             ros_env(), log)
             client = ActionClient(node, EvaluateDesigns, f"/evaluator_b{i}/evaluate")
-            t0 = time.monotonic()
-            while not client.server_is_ready() and time.monotonic() - t0 < 60:
-                rclpy.spin_once(node, timeout_sec=0.05)
+            spin = lambda: rclpy.spin_once(node, timeout_sec=0.05)  # noqa: E731
+            wait_until(client.server_is_ready, 60, f"the action server of evaluator_b{i}", step=spin)
             goal = EvaluateDesigns.Goal(mode="active", batch_id=1,
                                         designs=[DesignMsg(**{k: d[k] for k in DESIGN_NAMES})] * 600)
             fut = client.send_goal_async(goal)
-            while not fut.done() and time.monotonic() - t0 < 60:
-                rclpy.spin_once(node, timeout_sec=0.05)
+            wait_until(fut.done, 60, "the goal's acceptance", step=spin)
             assert fut.result().accepted
+            result = fut.result().get_result_async()
             time.sleep(0.3 + 0.2 * i)  # inside the batch (600 active 10 s episodes take seconds)
-            assert p.alive(), "the batch ended before the signal: make it bigger"
+            spin()
+            # the batch is running when the signal lands: its result has not come (the evaluator sends
+            # it the moment the batch ends), and below, it never comes as a success
+            assert not result.done(), "the batch ended before the signal: make it bigger"
             assert p.stop(15.0, signal.SIGINT) == 0, log.read_text()
+            poll_until(result.done, 1.0, step=spin)
+            assert not (result.done() and result.result().status == GoalStatus.STATUS_SUCCEEDED), \
+                "the batch had finished when the signal landed: make it bigger"
             _clean(log)
             client.destroy()
     finally:
@@ -112,9 +115,8 @@ def test_graph_nodes_sigint(tmp_path, state):
                 from susp_interfaces.action import RunEpisode
                 g._action.send_goal_async(RunEpisode.Goal(episode_id=i + 1, duration=10.0),
                                           feedback_callback=lambda m, s=seen: s.append(m.feedback.progress))
-                t0 = time.monotonic()
-                while (not seen or seen[-1] < 0.1) and time.monotonic() - t0 < 60:
-                    rclpy.spin_once(g._node, timeout_sec=0.05)
+                poll_until(lambda s=seen: s and s[-1] >= 0.1, 60,
+                           step=lambda g=g: rclpy.spin_once(g._node, timeout_sec=0.05))
                 assert seen and seen[-1] < 1.0, "the episode was not running"
             time.sleep(rng.uniform(0.0, 0.3))
         finally:
@@ -134,12 +136,8 @@ def test_optimizer_sigint_mid_run(tmp_path):
                                         "-p", "pop_size:=40", "-p", f"trial_log:={trials}",
                                         "-p", "mode:=active"], env, opt_log)
         try:
-            t0 = time.monotonic()
-            while time.monotonic() - t0 < 120:
-                if trials.exists() and len(trials.read_text().splitlines()) > 1 + 40 * (i + 1):
-                    break
-                time.sleep(0.02)
-            else:
+            if not poll_until(lambda i=i, t=trials: t.exists() and len(t.read_text().splitlines()) > 1 + 40 * (i + 1),
+                              120, poll=0.02):
                 raise AssertionError(opt_log.read_text())
             assert opt.alive()
             assert opt.stop(15.0, signal.SIGINT) == 0, opt_log.read_text()

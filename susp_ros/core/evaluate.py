@@ -10,122 +10,22 @@ population.
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any, TypedDict, cast
 
 import numpy as np
 
 from ..errors import ParameterError, SuspError
-from . import lqr as lqr_mod
-from .control import ControlLaw, LawDescription, law_params, make_law
-from .discretize import discretize_model
-from .metrics import CORNER_KEYS, DIVERGED, FAILED_OBJECTIVE, METRIC_KEYS, NEEDED_OUTPUTS, EpisodeAccumulator, Limits
-from .model import FullCarModel, build_model, output_matrices, outputs
-from .params import DESIGN_BOUNDS, DESIGN_NAMES, Design, Vehicle, design_matrix, design_reasons, out_of_bounds
-from .road import PaperDoubleDepression, Road, sample_road
-from .rules import LOG_WEIGHT_RULE, WK_RATE_OK_HZ, require
-from .simulate import HAVE_FUSED, Controller, fused_modal_metrics, modal_response, stepper_response
+from .control import LawDescription
+from .metrics import CORNER_KEYS, DIVERGED, FAILED_OBJECTIVE, METRIC_KEYS, NEEDED_OUTPUTS, EpisodeAccumulator
+from .model import outputs
+from .params import DESIGN_BOUNDS, DESIGN_NAMES, Design, design_matrix, design_reasons, out_of_bounds
+from .plan import MODES, EpisodeConfig, EpisodePlan
+from .road import sample_road
+from .simulate import HAVE_FUSED, fused_modal_metrics, modal_response, stepper_response
 
-__all__ = ["EpisodeConfig", "BatchResult", "DesignResult", "evaluate", "evaluate_one", "result_to_json",
-           "RESULT_KEYS"]
-
-MODES = ("passive", "active")
-
-
-@dataclass(frozen=True)
-class EpisodeConfig:
-    """Everything but the design that defines an episode.
-
-    Attributes
-    ----------
-    vehicle : Vehicle
-    road : Road (default: the paper's double depression)
-    duration : float, episode length (s), default 10
-    fs : float, plant rate (Hz), default 1000
-    mode : "passive" or "active" (every law of :mod:`~susp_ros.core.control`, semi-active included)
-    controller : str, the control law of an active episode (:data:`~susp_ros.core.control.LAWS`), default "lqr"
-    controller_params : ((name, value), ...) the law's parameters (others take their defaults)
-    controller_rate : float, controller update rate (Hz), must divide fs; default 1000
-    force_limit : float or None, actuator force limit (N), default None
-    lqr_log_weights : (16,) log10 diagonal of the LQR state weight
-    lqr_r : float, control weight (1/N^2 scale), default 1
-    limits : Limits, constraint limits and alpha
-    """
-
-    vehicle: Vehicle = field(default_factory=Vehicle)
-    road: Road | None = None
-    duration: float = 10.0
-    fs: float = 1000.0
-    mode: str = "passive"
-    controller: str = "lqr"
-    controller_params: tuple[tuple[str, float], ...] = ()
-    controller_rate: float = 1000.0
-    force_limit: float | None = None
-    lqr_log_weights: tuple[float, ...] = tuple(lqr_mod.log_weights())
-    lqr_r: float = 1.0
-    limits: Limits = field(default_factory=Limits)
-
-    def __post_init__(self) -> None:
-        if self.mode not in MODES:
-            raise ParameterError(f"mode = {self.mode!r} must be one of {', '.join(MODES)}")
-        # the rules of the nodes' parameters of the same names (core.rules: one validator)
-        for field_name, param in (("duration", "duration"), ("fs", "rate"), ("controller_rate", "controller_rate"),
-                                  ("lqr_r", "lqr.r")):
-            object.__setattr__(self, field_name, require(param, getattr(self, field_name)))
-        if self.force_limit is not None:
-            object.__setattr__(self, "force_limit", require("force_limit", self.force_limit))
-        w = np.asarray(self.lqr_log_weights, dtype=object).reshape(-1)
-        for i, v in enumerate(w):
-            why = LOG_WEIGHT_RULE.reason(f"lqr_log_weights[{i}]", v)
-            if why:
-                raise ParameterError(why)
-        ratio = self.fs / self.controller_rate
-        if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
-            raise ParameterError(
-                f"controller_rate = {self.controller_rate!r} Hz must divide the plant rate {self.fs!r} Hz")
-        if self.road is None:
-            object.__setattr__(self, "road", PaperDoubleDepression(a=self.vehicle.a, b=self.vehicle.b))
-        params = law_params(self.controller, dict(self.controller_params))  # raises on a bad law or value
-        given = {k for k, _ in self.controller_params}
-        object.__setattr__(self, "controller_params", tuple((k, params[k]) for k in params if k in given))
-
-    @property
-    def law_params(self) -> dict[str, float]:
-        """Every parameter of the law (defaults filled in)."""
-        return law_params(self.controller, dict(self.controller_params))
-
-    def warnings(self) -> list[str]:
-        """What the user should know about this episode although it runs (one line each).
-
-        * the road never reaches the car within the episode (every wheel input is zero);
-        * the plant rate is below :data:`~susp_ros.core.rules.WK_RATE_OK_HZ`, where the digital
-          Wk filter is a best effort: its measured gain error up to 80 Hz is stated.
-        """
-        out = []
-        _, q, _ = sample_road(_road(self), self.duration, self.fs)
-        if not np.any(q):
-            start = getattr(self.road, "start_time", None)
-            when = f"; it starts at {start:g} s" if start is not None else ""
-            out.append(f"the road never reaches the car within the {self.duration:g} s episode (every wheel input is "
-                       f"0{when}): every metric is that of a car at rest")
-        if self.fs < WK_RATE_OK_HZ:
-            from .iso2631 import weighting_gain_error
-            err, f_hi = weighting_gain_error("Wk", self.fs)
-            out.append(f"rate = {self.fs:g} Hz is below {WK_RATE_OK_HZ:g} Hz, where the digital Wk filter is a best "
-                       f"effort: its gain is off by up to {100 * err:.2g} % over 0.1-{f_hi:g} Hz "
-                       "(< 1 % from 270 Hz)")
-        return out
-
-    @property
-    def controller_every(self) -> int:
-        """Plant steps per controller update."""
-        return int(round(self.fs / self.controller_rate))
-
-    def replace(self, **kw: Any) -> EpisodeConfig:
-        """Copy with fields replaced."""
-        from dataclasses import replace
-        return replace(self, **kw)
-
+__all__ = ["MODES", "METHODS", "EpisodeConfig", "EpisodePlan", "BatchResult", "evaluate_plan", "DesignResult",
+           "evaluate", "evaluate_one", "result_to_json", "RESULT_KEYS"]
 
 RESULT_KEYS: tuple[str, ...] = METRIC_KEYS + CORNER_KEYS + ("g", "objective", "feasible")
 
@@ -226,15 +126,12 @@ class BatchResult:
         return [self.one(p) for p in range(len(self))]
 
 
-def _road(cfg: EpisodeConfig) -> Road:
-    """The episode's road (``EpisodeConfig.__post_init__`` has replaced a ``None`` by the paper's)."""
-    assert cfg.road is not None
-    return cfg.road
-
-
 def _road_samples(cfg: EpisodeConfig) -> np.ndarray:
-    _, q, _ = sample_road(_road(cfg), cfg.duration, cfg.fs)
+    _, q, _ = sample_road(cfg.the_road, cfg.duration, cfg.fs)
     return q
+
+
+METHODS = ("auto", "modal", "modal-numpy", "stepper")
 
 
 def evaluate(designs: Design | Sequence[Design] | np.ndarray, cfg: EpisodeConfig | None = None, *,
@@ -259,6 +156,9 @@ def evaluate(designs: Design | Sequence[Design] | np.ndarray, cfg: EpisodeConfig
     parallel : the fused kernel runs the designs of a chunk on all numba threads
         (``NUMBA_NUM_THREADS``); results do not depend on it
 
+    Each chunk of designs is one :class:`~susp_ros.core.plan.EpisodePlan` (model, discretisation,
+    gain or law, hold, limit), which :func:`evaluate_plan` runs.
+
     Returns
     -------
     BatchResult
@@ -266,7 +166,7 @@ def evaluate(designs: Design | Sequence[Design] | np.ndarray, cfg: EpisodeConfig
     cfg = cfg or EpisodeConfig()
     x = design_matrix(designs if not isinstance(designs, Design) else [designs])
     P = x.shape[0]
-    if method not in ("auto", "modal", "modal-numpy", "stepper"):
+    if method not in METHODS:
         raise ParameterError(f"method must be auto, modal, modal-numpy or stepper, got {method!r}")
     q = _road_samples(cfg)
     metrics: dict[str, np.ndarray] = {}
@@ -283,18 +183,11 @@ def evaluate(designs: Design | Sequence[Design] | np.ndarray, cfg: EpisodeConfig
     for c0 in range(0, P, chunk):
         sl = slice(c0, min(P, c0 + chunk))
         lw = None if lqr_log_weights is None else np.asarray(lqr_log_weights, dtype=float)[sl]
-        vals: dict[str, Any] | None = None
-        sim = xs[sl]
-        if cfg.mode == "active":
-            vals = dict(cfg.controller_params)
-            vals.update({k: v[sl] for k, v in lv.items()})
-            law = _law_without_gain(cfg, sl.stop - sl.start, vals)
-            plant[sl] = law.plant_designs(x[sl])
-            sim = law.plant_designs(xs[sl])
-            assert controllers is not None
-            controllers += [law.describe(p) for p in range(law.size)] if law.params else \
-                [{"name": law.name, "params": {}}] * (sl.stop - sl.start)
-        r, errs = _evaluate_isolated(sim, cfg, q, lw, method, parallel, vals)
+        plan = EpisodePlan.from_config(cfg, xs[sl], lqr_log_weights=lw, law_values={k: v[sl] for k, v in lv.items()})
+        plant[sl] = plan.plant_designs(x[sl])
+        if controllers is not None:
+            controllers += plan.controllers() or []
+        r, errs = _evaluate_isolated(plan, q, method, parallel)
         parts.append(r)
         errors[sl] = errs
     for k in parts[0]:
@@ -307,80 +200,45 @@ def evaluate(designs: Design | Sequence[Design] | np.ndarray, cfg: EpisodeConfig
     return BatchResult(designs=plant, mode=cfg.mode, metrics=metrics, errors=errors, controllers=controllers)
 
 
-def _law_without_gain(cfg: EpisodeConfig, P: int, vals: Mapping[str, Any]) -> ControlLaw:
-    """The episode's law for P designs; for lqr a placeholder whose gain the chunk designs."""
-    if cfg.controller == "lqr":
-        return make_law("lqr", cfg.vehicle, P, vals, lqr_gain=np.zeros((P, 4, 16)))
-    return make_law(cfg.controller, cfg.vehicle, P, vals)
-
-
 #: the design simulated in place of one that cannot be (the middle of the Table 2 box)
 _STAND_IN = np.array([0.5 * (DESIGN_BOUNDS[n][0] + DESIGN_BOUNDS[n][1]) for n in DESIGN_NAMES])
 
 
-def _evaluate_isolated(x: np.ndarray, cfg: EpisodeConfig, q: np.ndarray, lw: np.ndarray | None,
-                       method: str, parallel: bool, vals: Mapping[str, Any] | None = None,
+def _evaluate_isolated(plan: EpisodePlan, q: np.ndarray, method: str, parallel: bool,
                        ) -> tuple[dict[str, np.ndarray], list[str | None]]:
-    """:func:`_evaluate_chunk`, and if linear algebra fails on the chunk, design by design.
-
-    ``vals``: the control law's parameters (scalars or one value per design), None when passive.
-    """
-    law = None if vals is None else _law_without_gain(cfg, len(x), vals)
+    """:func:`evaluate_plan`, and if linear algebra fails on the chunk, design by design."""
     try:
-        return _evaluate_chunk(x, cfg, q, lw, method, parallel, law)
+        return evaluate_plan(plan, q, method, parallel)
     except (np.linalg.LinAlgError, ValueError, OverflowError, FloatingPointError) as exc:
         if isinstance(exc, SuspError):
             raise
-        if len(x) == 1:
-            r, _ = _evaluate_chunk(_STAND_IN[None], cfg, q, lw, method, parallel, law)
+        if plan.size == 1:
+            r, _ = evaluate_plan(plan.rebuilt(designs=_STAND_IN[None]), q, method, parallel)
             r["objective"][:] = FAILED_OBJECTIVE
             r["feasible"][:] = False
             r["ok"][:] = False
             return r, [f"the model of this design cannot be simulated ({type(exc).__name__}: {exc})"]
-
-        def one(v: Any, i: int) -> Any:
-            return np.asarray(v)[i:i + 1] if np.ndim(v) else v
-
-        parts = [_evaluate_isolated(x[i:i + 1], cfg, q, None if lw is None else lw[i:i + 1], method, parallel,
-                                    None if vals is None else {k: one(v, i) for k, v in vals.items()})
-                 for i in range(len(x))]
+        parts = [_evaluate_isolated(plan.rebuilt([i]), q, method, parallel) for i in range(plan.size)]
         return ({k: np.concatenate([p[0][k] for p in parts]) for k in parts[0][0]},
                 [p[1][0] for p in parts])
 
 
-def _feedback(cfg: EpisodeConfig, model: FullCarModel, lw: np.ndarray | None,
-              law: ControlLaw | None) -> tuple[np.ndarray | None, list[str | None], Any]:
-    """The episode's control: (gains K (P, 4, n) or None, per design the LQR failure or None,
-    the nonlinear force law or None)."""
-    errors: list[str | None] = [None] * model.size
-    if cfg.mode != "active":
-        return None, errors, None
-    if law is None or law.name == "lqr":
-        weights = np.asarray(cfg.lqr_log_weights) if lw is None else lw
-        K, errors = lqr_mod.lqr_gains(model.A, model.G, weights, cfg.lqr_r)
-        return K, errors, None
-    if law.linear:
-        return law.K, errors, None
-    return None, errors, law.force
+def evaluate_plan(plan: EpisodePlan, q: np.ndarray, method: str = "auto",
+                  parallel: bool = True) -> tuple[dict[str, np.ndarray], list[str | None]]:
+    """Every metric of the plan's P designs on the road samples ``q`` (N+1, 4): (metrics, errors).
 
-
-def _evaluate_chunk(x: np.ndarray, cfg: EpisodeConfig, q: np.ndarray, lw: np.ndarray | None,
-                    method: str, parallel: bool = True,
-                    law: ControlLaw | None = None) -> tuple[dict[str, np.ndarray], list[str | None]]:
-    model = build_model(cfg.vehicle, x)
-    P = model.size
-    dt = 1.0 / cfg.fs
-    disc = discretize_model(model, dt)
-    Cx, Dq, Df = output_matrices(model)
-    rows = list(NEEDED_OUTPUTS)
-    Cx, Dq, Df = Cx[:, rows], Dq[:, rows], Df[:, rows]
-    K, errors, nonlinear = _feedback(cfg, model, lw, law)
-    failed = np.array([e is not None for e in errors])
-    if K is not None:
-        K = np.where(failed[:, None, None], 0.0, K)
-    acc = EpisodeAccumulator(P, cfg.fs)
-    lti = cfg.controller_every == 1 and cfg.force_limit is None and nonlinear is None
-    if method not in ("auto", "modal", "modal-numpy", "stepper"):
+    ``method`` as :func:`evaluate`: the fused kernel or the numpy modal path where the plan is
+    linear time-invariant (:attr:`~susp_ros.core.plan.EpisodePlan.lti`), the stepper otherwise and
+    for the designs the modal paths could not finish.
+    """
+    P = plan.size
+    Cx, Dq, Df = plan.output_rows(NEEDED_OUTPUTS)
+    K = plan.K
+    errors = list(plan.lqr_errors)
+    failed = plan.lqr_failed
+    acc = EpisodeAccumulator(P, plan.fs)
+    lti = plan.lti
+    if method not in METHODS:
         raise ParameterError(f"method must be auto, modal, modal-numpy or stepper, got {method!r}")
     use_modal = method in ("modal", "modal-numpy") or (method == "auto" and lti)
     if method in ("modal", "modal-numpy") and not lti:
@@ -389,57 +247,35 @@ def _evaluate_chunk(x: np.ndarray, cfg: EpisodeConfig, q: np.ndarray, lw: np.nda
     redo = np.ones(P, dtype=bool)
     if use_modal and HAVE_FUSED and method != "modal-numpy":
         ok, ymax, stats, fin, fstats = fused_modal_metrics(
-            disc, q, K, Cx, Dq, Df, force_rows=acc.force_rows, skip_rows=acc.jerk_rows,
-            acc_rows=acc.acc_rows, jerk_rows=acc.jerk_rows, sos=acc.filter_sos, fs=cfg.fs, nt=acc.window,
+            plan.disc, q, K, Cx, Dq, Df, force_rows=acc.force_rows, skip_rows=acc.jerk_rows,
+            acc_rows=acc.acc_rows, jerk_rows=acc.jerk_rows, sos=acc.filter_sos, fs=plan.fs, nt=acc.window,
             diverged=DIVERGED, parallel=parallel, rate_rows=acc.rate_rows)
         acc.set_totals(ymax, stats, fin, samples=q.shape[0], force=fstats)
         redo = ~ok
     elif use_modal:
         Cprev = None if K is None else -(Df @ K)
         with np.errstate(over="ignore", invalid="ignore"):  # a diverging candidate must not warn or stop
-            ok = modal_response(disc, q, K, Cx, Dq, lambda k0, Y: acc.update(Y), Cprev=Cprev)
+            ok = modal_response(plan.disc, q, K, Cx, Dq, lambda k0, Y: acc.update(Y), Cprev=Cprev)
         redo = ~ok
     if redo.any():
         idx = np.where(redo)[0]
-        sub = _subset(disc, idx)
-        sub_law = None
-        if nonlinear is not None:
-            assert law is not None
-            lsub = _law_subset(law, idx)
-            sub_law = lsub.force
-        ctrl = Controller(K=None if K is None else K[idx], every=cfg.controller_every, limit=cfg.force_limit,
-                          law=sub_law)
-        sub_acc = EpisodeAccumulator(len(idx), cfg.fs)
+        sub = plan.subset(idx)
+        sub_acc = EpisodeAccumulator(len(idx), plan.fs)
         with np.errstate(over="ignore", invalid="ignore"):
-            for k0, X, F in stepper_response(sub, q, ctrl):
+            for k0, X, F in stepper_response(sub.disc, q, sub.controller()):
                 sub_acc.update(outputs(Cx[idx], Dq[idx], Df[idx], X, q[k0:k0 + X.shape[2]].T, F))
         if use_modal:
-            _merge(acc, sub_acc, idx)
+            acc.take(sub_acc, idx)
         else:
             acc = sub_acc
     with np.errstate(over="ignore", invalid="ignore"):
-        res = acc.result(model, cfg.limits)
+        res = acc.result(plan.model, plan.limits)
     bad = failed | ~res["ok"]
     res["objective"] = np.where(bad, FAILED_OBJECTIVE, res["objective"])
     res["feasible"] = res["feasible"] & ~bad
     for p in np.where(bad & ~failed)[0]:
         errors[p] = "response diverged or is not finite"
     return res, errors
-
-
-def _subset(disc: Any, idx: np.ndarray) -> Any:
-    from .discretize import DiscreteModel
-    return DiscreteModel(Phi=disc.Phi[idx], Bq0=disc.Bq0[idx], Bq1=disc.Bq1[idx], Gd=disc.Gd[idx], dt=disc.dt)
-
-
-def _merge(acc: EpisodeAccumulator, sub: EpisodeAccumulator, idx: np.ndarray) -> None:
-    acc.take(sub, idx)
-
-
-def _law_subset(law: ControlLaw, idx: np.ndarray) -> ControlLaw:
-    from dataclasses import replace
-    return replace(law, params={k: v[idx] for k, v in law.params.items()},
-                   K=None if law.K is None else law.K[idx])
 
 
 def evaluate_one(design: Design, cfg: EpisodeConfig | None = None, **kw: Any) -> DesignResult:
@@ -461,35 +297,28 @@ def time_histories(design: Design, cfg: EpisodeConfig | None = None) -> tuple[np
     t : (N+1,) sample times (s)
     y : mapping output name (see :data:`~susp_ros.core.model.OUTPUT_NAMES`) -> (N+1,) array,
         plus ``"x"`` -> (N+1, 16) states.  Units: m, m/s, m/s^2, m/s^3, rad, rad/s, rad/s^2, N.
+
+    Raises
+    ------
+    LQRDesignError
+        The design's LQR cannot be designed (an active LQR episode).
     """
+    from .metrics import backward_jerk
     from .model import OUTPUT_NAMES
 
     cfg = cfg or EpisodeConfig()
-    x = design_matrix([design])
-    law = None
-    if cfg.mode == "active":
-        law = _law_without_gain(cfg, 1, dict(cfg.controller_params))
-        x = law.plant_designs(x)
-    model = build_model(cfg.vehicle, x)
-    disc = discretize_model(model, 1.0 / cfg.fs)
-    Cx, Dq, Df = output_matrices(model)
-    t, q, _ = sample_road(_road(cfg), cfg.duration, cfg.fs)
-    ctrl = Controller(every=cfg.controller_every, limit=cfg.force_limit)
-    if law is not None and law.name == "lqr":
-        K = lqr_mod.lqr_gain(model.A[0], model.G, np.asarray(cfg.lqr_log_weights), cfg.lqr_r)[None]
-        ctrl = Controller(K=K, every=cfg.controller_every, limit=cfg.force_limit)
-    elif law is not None:
-        ctrl = Controller(K=law.K, every=cfg.controller_every, limit=cfg.force_limit,
-                          law=None if law.linear else law.force)
+    plan = EpisodePlan.from_config(cfg, [design])
+    plan.require_gains()
+    Cx, Dq, Df = plan.output_rows()
+    t, q, _ = sample_road(cfg.the_road, cfg.duration, cfg.fs)
     xs, fs_ = [], []
-    for _, X, F in stepper_response(disc, q, ctrl):
+    for _, X, F in stepper_response(plan.disc, q, plan.controller()):
         xs.append(X[0])
         fs_.append(F[0])
     X = np.concatenate(xs, axis=1)
     F = np.concatenate(fs_, axis=1)
     Y = outputs(Cx[0], Dq[0], Df[0], X, q.T, F)
     out = {n: Y[i] for i, n in enumerate(OUTPUT_NAMES)}
-    from .metrics import backward_jerk
     out["seat_jerk"] = backward_jerk(out["seat_acc"], cfg.fs)
     out["body_jerk"] = backward_jerk(out["body_acc"], cfg.fs)
     out["x"] = X.T
@@ -514,16 +343,16 @@ def metrics_from_states(design: Design, cfg: EpisodeConfig, x: np.ndarray, q: np
     dict with the ``susp eval --json`` keys but ``controller`` (the forces are recorded; which
     law produced them is not known here).
     """
-    model = build_model(cfg.vehicle, [design])
-    Cx, Dq, Df = output_matrices(model)
-    rows = list(NEEDED_OUTPUTS)
+    plan = EpisodePlan.build(cfg.vehicle, [design], mode=cfg.mode, law=None, fs=cfg.fs, duration=cfg.duration,
+                             limits=cfg.limits)  # the recorded forces stand for the law
+    Cx, Dq, Df = plan.output_rows(NEEDED_OUTPUTS)
     x, q, f = (np.asarray(a, dtype=float) for a in (x, q, f))
-    Y = outputs(Cx[0, rows], Dq[0, rows], Df[0, rows], x.T, q.T, f.T)
+    Y = outputs(Cx[0], Dq[0], Df[0], x.T, q.T, f.T)
     acc = EpisodeAccumulator(1, cfg.fs)
     acc.update(Y[None])
     with np.errstate(over="ignore", invalid="ignore"):
-        res = acc.result(model, cfg.limits)
-    br = BatchResult(designs=model.designs, mode=cfg.mode, metrics=res,
+        res = acc.result(plan.model, cfg.limits)
+    br = BatchResult(designs=plan.model.designs, mode=cfg.mode, metrics=res,
                      errors=[None if bool(res["ok"][0]) else "response diverged or is not finite"])
     return br.one(0)
 

@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from susp_ros.core import evaluate as ev
+from susp_ros.core import lqr as lqr_mod
 from susp_ros.core.control import LAWS, law_params, make_law, plant_designs
 from susp_ros.core.evaluate import EpisodeConfig, evaluate, time_histories
 from susp_ros.core.model import build_model
@@ -58,7 +58,7 @@ def _via_lqr_path(K: np.ndarray, cfg: EpisodeConfig, monkeypatch: pytest.MonkeyP
     def gains(A, G, w, r=1.0):  # noqa: ANN001, ARG001
         return np.broadcast_to(K, (A.shape[0], 4, 16)).copy(), [None] * A.shape[0]
     with monkeypatch.context() as m:
-        m.setattr(ev.lqr_mod, "lqr_gains", gains)
+        m.setattr(lqr_mod, "lqr_gains", gains)  # the plan designs the LQR
         return evaluate([DESIGN], cfg.replace(controller="lqr", controller_params=())).one(0)
 
 

@@ -182,8 +182,8 @@ def studies(vehicle: Vehicle | None = None) -> dict[str, Any]:
         typo[label] = evaluate_one(gp, EpisodeConfig(vehicle=vv, mode="passive"))
     out["tyre_typo"] = typo
     # 4. natural frequency definitions
-    from .core.model import build_model
-    m = build_model(v, [gp, ga])
+    from .core.plan import EpisodePlan
+    m = EpisodePlan.build(v, [gp, ga]).model
     lam = np.linalg.eigvals(m.A)
     out["frequencies"] = {
         "damped, lowest body mode (ours)": [float(evaluate_one(d, EpisodeConfig(vehicle=v))["natural_freq_hz"])

@@ -24,9 +24,10 @@ def frequency_study(fig_dir: Path, optimum: Mapping[str, float] | None = None) -
     """Figures and report lines; ``optimum`` is a design mapping (kp .. cr) or None."""
     from . import plots
     from .core import frequency as fq
-    from .core import iso2631, lqr
-    from .core.model import build_model
+    from .core import iso2631
+    from .core import spectral_comfort as sc
     from .core.params import PAPER_DESIGNS, Design, Vehicle
+    from .core.plan import EpisodePlan
     from .core.road import ISO8608_CLASSES, ISO8608Road
 
     v = Vehicle()
@@ -40,20 +41,20 @@ def frequency_study(fig_dir: Path, optimum: Mapping[str, float] | None = None) -
     comfort: dict[str, dict[str, np.ndarray]] = {}
     table: list[str] = []
     for name, (d, active) in cases.items():
-        m = build_model(v, [d])
-        K = lqr.lqr_gain(m.A[0], m.G, lqr.log_weights()) if active else None
-        frf = fq.frequency_response(m, f, K=K, outputs=("seat_acc", "tyre_load_FL"))
+        m = EpisodePlan.build(v, [d], mode="active" if active else "passive", law="lqr")
+        m.require_gains()
+        frf = fq.frequency_response(m, f, outputs=("seat_acc", "tyre_load_FL"))
         heave = frf.H[0].sum(axis=1)  # all four inputs in phase
         curves[name] = (f, np.abs(heave[0]), np.abs(heave[1]))
         by_class = {c: np.empty(len(SPEEDS)) for c in CLASSES}
         for j, sp in enumerate(SPEEDS):
             # every RMS value scales exactly with sqrt(Gd(n0)) of the class (tested), so one road per speed
-            a_w = fq.spectral_metrics(m, ISO8608Road("A", sp, a=v.a, b=v.b), K, threads=1,
+            a_w = sc.spectral_metrics(m, ISO8608Road("A", sp, a=v.a, b=v.b), threads=1,
                                       method="numpy").metrics["seat_wrms"][0]
             for c in CLASSES:
                 by_class[c][j] = a_w * np.sqrt(ISO8608_CLASSES[c] / ISO8608_CLASSES["A"])
         comfort[name] = by_class
-        r = fq.spectral_metrics(m, ISO8608Road("C", 20.0, a=v.a, b=v.b), K, method="numpy").one(0)
+        r = sc.spectral_metrics(m, ISO8608Road("C", 20.0, a=v.a, b=v.b), method="numpy").one(0)
         table.append(f"| {name} | {r['seat_wrms']:.3f} | {r['body_wrms']:.3f} | "
                      f"{max(r['travel_rms']) * 1000:.1f} | {max(r['tyre_defl_rms']) * 1000:.2f} | "
                      f"{max(r['tyre_load_ratio_rms']):.3f} | {r['comfort']} |")

@@ -8,6 +8,7 @@ import pytest
 
 from susp_ros.cli import main
 from susp_ros.core import frequency as fq
+from susp_ros.core import spectral_comfort as sc
 from susp_ros.core.model import build_model
 from susp_ros.core.params import PAPER_DESIGNS, Vehicle
 from susp_ros.core.road import ISO8608Road
@@ -39,7 +40,7 @@ def test_susp_freq_active_table(capsys):
 def test_susp_eval_spectral_equals_core(capsys):
     assert main(["eval", "--method", "spectral", "--road-class", "D", "--speed", "25", "--json"]) == 0
     r = json.loads(capsys.readouterr().out)
-    m = fq.spectral_metrics(build_model(V, [PAPER_DESIGNS["paper-ga-passive"]]),
+    m = sc.spectral_metrics(build_model(V, [PAPER_DESIGNS["paper-ga-passive"]]),
                             ISO8608Road("D", 25.0, a=V.a, b=V.b)).one(0)
     assert r["seat_wrms"] == pytest.approx(m["seat_wrms"], rel=1e-12)
     assert r["travel_rms"] == pytest.approx(m["travel_rms"], rel=1e-12)
@@ -66,11 +67,11 @@ def test_susp_optimize_spectral_improves_on_the_paper_design(tmp_path, capsys):
     assert main(["optimize", "--objective", "spectral", "--method", "ga", "--budget", "400", "--seed", "3",
                  "--road-class", "C", "--speed", "20", "--log", str(log), "--json"]) == 0
     best = json.loads(capsys.readouterr().out)
-    paper = fq.spectral_metrics(build_model(V, [PAPER_DESIGNS["paper-ga-passive"]]),
+    paper = sc.spectral_metrics(build_model(V, [PAPER_DESIGNS["paper-ga-passive"]]),
                                 ISO8608Road("C", 20.0, a=V.a, b=V.b)).one(0)
     assert best["method"] == "spectral" and best["optimization"]["n_evals"] == 400
     assert best["seat_wrms"] < paper["seat_wrms"]
-    again = fq.spectral_metrics(build_model(V, [list(best["design"].values())]),
+    again = sc.spectral_metrics(build_model(V, [list(best["design"].values())]),
                                 ISO8608Road("C", 20.0, a=V.a, b=V.b)).one(0)
     assert again["objective"] == pytest.approx(best["objective"], rel=1e-12)
     assert log.exists()

@@ -4,7 +4,10 @@ Read from the source with ``ast`` (every import, inside functions too), so a
 lazy import cannot hide a cycle.  Layers, lowest first: the names and
 environment modules (``errors``, ``topics``, ``rosenv``, ``dds``), ``core``,
 ``config`` / ``optim``, ``bag``, ``nodes``, then ``graph`` and the reports,
-then ``commands`` and ``cli``.
+then ``commands`` and ``cli``.  Inside the core the modules have ranks of their own
+(:data:`CORE_RANK`): a module imports only modules of a strictly lower rank (or its own
+subpackage), so neither a cycle nor an upward import can come back; and no two modules of
+``commands`` import each other.
 """
 from __future__ import annotations
 
@@ -21,6 +24,17 @@ RANK = {
     "core": 2, "config": 3, "optim": 3, "bag": 4, "nodes": 5,
     "graph": 6, "netns": 6, "plots": 6, "report": 6, "report_frequency": 6,
     "commands": 7, "cli": 7,
+}
+#: rank of each module (or subpackage) of the core, lowest first: imports go to strictly lower ranks only
+CORE_RANK = {
+    "rules": 0,
+    "params": 1, "iso2631": 1, "road": 1, "discretize": 1,
+    "model": 2,
+    "control": 3, "lqr": 3, "metrics": 3,
+    "simulate": 4, "frequency": 4,
+    "spectral_comfort": 5,
+    "plan": 6,
+    "evaluate": 7,
 }
 #: modules of nodes/ that are not nodes: every node may use them; they use no node
 NODE_HELPERS = {"base", "lane", "params", "qos", "runner", "schemas", "convert", "__init__"}
@@ -95,3 +109,34 @@ def test_the_lowest_layer_imports_no_ros(name):
     mods = {a.name.split(".")[0] for n in top if isinstance(n, ast.Import) for a in n.names} | \
            {(n.module or "").split(".")[0] for n in top if isinstance(n, ast.ImportFrom) and not n.level}
     assert not mods & {"rclpy", "rcl_interfaces", "rosgraph_msgs", "susp_interfaces", "launch", "launch_ros"}, mods
+
+
+def _core_part(module: str) -> str | None:
+    """``susp_ros.core.<part>...`` -> part (None for the package ``susp_ros.core`` or outside the core)."""
+    parts = module.split(".")
+    return parts[2] if len(parts) > 2 and parts[1] == "core" else None
+
+
+CORE_SOURCES = [p for p in SOURCES if _core_part(_module(p)) is not None]
+
+
+def test_every_module_of_the_core_has_a_rank():
+    assert {_core_part(_module(p)) for p in CORE_SOURCES} == set(CORE_RANK)
+
+
+@pytest.mark.parametrize("path", CORE_SOURCES, ids=lambda p: str(p.relative_to(ROOT.parent)))
+def test_core_imports_go_only_to_lower_ranks(path):
+    me = _core_part(_module(path))
+    assert me is not None
+    targets = {t for m in _imports(path) if (t := _core_part(m)) is not None and t in CORE_RANK and t != me}
+    bad = sorted(t for t in targets if CORE_RANK[t] >= CORE_RANK[me])
+    assert not bad, (f"{path.relative_to(ROOT.parent)} (core.{me}, rank {CORE_RANK[me]}) imports core modules of "
+                     f"its rank or higher: {[(t, CORE_RANK[t]) for t in bad]}")
+
+
+def test_no_two_commands_import_each_other():
+    mods = {p.stem: p for p in (ROOT / "commands").glob("*.py") if p.stem != "__init__"}
+    edges = {a: {m.split(".")[2] for m in _imports(p) if m.startswith("susp_ros.commands.")
+                 and len(m.split(".")) > 2 and m.split(".")[2] in mods} - {a} for a, p in mods.items()}
+    cycles = sorted(f"{a} <-> {b}" for a in edges for b in edges[a] if a < b and a in edges[b])
+    assert not cycles, cycles

@@ -7,6 +7,7 @@ import pytest
 from susp_ros import plots
 from susp_ros.core import frequency as fq
 from susp_ros.core import iso2631
+from susp_ros.core import spectral_comfort as sc
 from susp_ros.core.model import build_model
 from susp_ros.core.params import PAPER_DESIGNS, Vehicle
 from susp_ros.core.road import ISO8608Road
@@ -31,7 +32,7 @@ def test_transmissibility_and_spectral_comfort_png(tmp_path):
                                     weighting=(f, np.abs(iso2631.analog_response("Wk", f))))
     _check_png(p)
     speeds = np.array([10.0, 20.0, 30.0])
-    vals = {"GA passive": {c: np.array([fq.spectral_metrics(m, ISO8608Road(c, s), method="numpy")
+    vals = {"GA passive": {c: np.array([sc.spectral_metrics(m, ISO8608Road(c, s), method="numpy")
                                         .metrics["seat_wrms"][0] for s in speeds]) for c in "ABC"}}
     _check_png(plots.plot_spectral_comfort(speeds, vals, tmp_path / "c.png"))
     with pytest.raises(ValueError):

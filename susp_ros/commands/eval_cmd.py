@@ -3,10 +3,10 @@ from __future__ import annotations
 
 import argparse
 import json
-from collections.abc import Sequence
 from typing import Any
 
 from ..config import add_episode_arguments, episode_config_from_args
+from .tables import feasible_line, row_lines
 
 __all__ = ["register", "format_table"]
 
@@ -83,20 +83,6 @@ _ROWS = (
     ("seat_vdv", "ISO 2631-1 VDV seat", "m/s^1.75"),
     ("objective", "penalised objective Y", "m/s^2"),
 )
-
-
-def row_lines(r: dict[str, Any], rows: Sequence[tuple[str, str, str]]) -> list[str]:
-    """One line ``text value unit`` per ``(key, text, unit)`` row of result ``r`` (lists: one value per corner)."""
-    def fmt(v: Any) -> str:
-        return "  ".join(f"{x:.4g}" for x in v) if isinstance(v, list) else f"{v:.4g}"
-
-    return [f"  {text:<42} {fmt(r[k]):>36} {unit}" for k, text, unit in rows]
-
-
-def feasible_line(r: dict[str, Any]) -> str:
-    """``feasible: ...`` with the violated constraints of result ``r``."""
-    viol = [f"g{i + 1}={g:.3g}" for i, g in enumerate(r["g"]) if g is not None and g > 0]
-    return f"  feasible: {r['feasible']}" + (f"  (violated: {', '.join(viol)})" if viol else "")
 
 
 def format_table(r: dict[str, Any]) -> str:

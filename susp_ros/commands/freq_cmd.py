@@ -1,7 +1,7 @@
 """``susp freq``: frequency response functions of a design; spectral evaluation on ISO 8608 roads.
 
-``susp freq`` prints the FRFs (passive, or closed loop with the LQR of the
-configuration).  The spectral evaluation behind ``susp eval --method spectral``
+``susp freq`` prints the FRFs (passive, or closed loop with the linear law of
+the configuration: the LQR by default).  The spectral evaluation behind ``susp eval --method spectral``
 and the spectral branch of ``susp optimize --objective spectral`` live here too, so
 that ``eval_cmd`` and ``optimize_cmd`` only add flags and a branch.
 """
@@ -22,7 +22,8 @@ def register(sub: Any) -> None:
     p = sub.add_parser("freq", help="frequency response functions of a design (no ROS)",
                        description="FRFs from the road displacement under each wheel (FL RL FR RR, m) to seat, "
                                    "body, pitch and roll acceleration, suspension travel, tyre deflection and "
-                                   "dynamic tyre load, passive or with the LQR closed loop; SI units per metre.")
+                                   "dynamic tyre load, passive or with the closed loop of a linear law (default "
+                                   "LQR); SI units per metre.")
     p.add_argument("--design", default="paper-ga-passive", help="preset name or a ROS parameter YAML file")
     p.add_argument("--freqs", default=None, help="comma-separated frequencies in Hz (default: a log grid)")
     p.add_argument("--fmin", type=float, default=0.1, help="log grid start (Hz), default 0.1")
@@ -34,26 +35,24 @@ def register(sub: Any) -> None:
     p.set_defaults(func=run)
 
 
-def _model_and_gain(args: argparse.Namespace) -> tuple[Any, Any, Any, str, Any]:
+def _plan(args: argparse.Namespace) -> tuple[Any, Any, str, Any]:
+    """(plan, cfg, label, design) of the command line: the design's plan under the episode's law."""
     from ..config import episode_config_from_args
-    from ..core import lqr
-    from ..core.model import build_model
     from ..core.params import load_design
+    from ..core.plan import EpisodePlan
 
     design, label = load_design(args.design)
     cfg = episode_config_from_args(args)
-    model = build_model(cfg.vehicle, [design])
-    K = None
-    if cfg.mode == "active":
-        K = lqr.lqr_gain(model.A[0], model.G, list(cfg.lqr_log_weights), cfg.lqr_r)
-    return model, K, cfg, label, design
+    plan = EpisodePlan.from_config(cfg, [design])
+    plan.require_gains()
+    return plan, cfg, label, design
 
 
 def run(args: argparse.Namespace) -> int:
     from ..core.frequency import FRF_OUTPUTS, frequency_response, log_grid
     from ..errors import ParameterError
 
-    model, K, cfg, label, _ = _model_and_gain(args)
+    plan, cfg, label, _ = _plan(args)
     if args.freqs:
         try:
             f = [float(x) for x in args.freqs.split(",") if x.strip()]
@@ -62,7 +61,7 @@ def run(args: argparse.Namespace) -> int:
     else:
         f = log_grid(args.fmin, args.fmax, args.points)
     outs = tuple(o.strip() for o in args.outputs.split(",")) if args.outputs else FRF_OUTPUTS
-    frf = frequency_response(model, f, K=K, outputs=outs)
+    frf = frequency_response(plan, f, outputs=outs)
     if args.json:
         d = frf.to_json(0)
         d.update(design_name=label, mode=cfg.mode, units="SI per m of road displacement")
@@ -119,11 +118,11 @@ def _flat(path: str) -> dict[str, Any]:
 
 def run_spectral_eval(args: argparse.Namespace) -> int:
     """``susp eval --method spectral``: print the spectral metrics of one design."""
-    from ..core.frequency import spectral_metrics
+    from ..core.spectral_comfort import spectral_metrics
 
-    model, K, cfg, label, _ = _model_and_gain(args)
+    plan, cfg, label, _ = _plan(args)
     road = spectral_road(args, cfg)
-    r = spectral_metrics(model, road, K, limits=cfg.limits, mode=cfg.mode).one(0)
+    r = spectral_metrics(plan, road).one(0)
     r["design_name"] = label
     if args.json:
         print(json.dumps(r, indent=2))
@@ -152,7 +151,7 @@ _ROWS = (
 
 def format_spectral(r: dict[str, Any]) -> str:
     """Readable table of one spectral result dict."""
-    from .eval_cmd import feasible_line, row_lines
+    from .tables import feasible_line, row_lines
 
     rd = r["road"]
     lines = [f"design {r.get('design_name', '')} ({r['mode']}), spectral on ISO 8608 class {rd['road_class']} "

@@ -5,14 +5,21 @@ leading population axis P, like :mod:`susp_ros.core.model`.
 
 Frequency response functions
 ----------------------------
-The model ``x' = A x + B Q + G F`` (:func:`~susp_ros.core.model.build_model`)
+The model ``x' = A x + B Q + Bd Q' + G F`` (:func:`~susp_ros.core.model.build_model`;
+``Bd Q'`` is the tyre damper's road rate, ``ct`` on each wheel, zero in the paper)
 with any linear state feedback ``F = -K x`` (``K`` of shape (4, 16) or
 (P, 4, 16), N per state unit; ``K = None`` is the passive car) is the closed
-loop ``x' = (A - G K) x + B Q`` with outputs ``y = (Cx - Df K) x + Dq Q``
-(:func:`~susp_ros.core.model.output_matrices`).  Its FRF from the road
-displacement ``Q_j`` (m) of corner j to output i is::
+loop ``x' = (A - G K) x + B Q + Bd Q'`` with outputs ``y = (Cx - Df K) x + Dq Q``
+(:func:`~susp_ros.core.model.output_matrices`; no output row depends on ``Q'``).
+Its FRF from the road displacement ``Q_j`` (m) of corner j to output i is::
 
-    H_ij(f) = [C (j w I - A_cl)^-1 B + D]_ij,   w = 2 pi f
+    H_ij(f) = [C (j w I - A_cl)^-1 (B + j w Bd) + D]_ij,   w = 2 pi f
+
+:func:`closed_loop` realises it as a proper state space with the state
+``z = x - Bd Q``: ``z' = A_cl z + (B + A_cl Bd) Q``, ``y = C z + (D + C Bd) Q``
+(the same H; with ``ct = 0`` these are ``B`` and ``D``, untouched).  Every
+function here takes either a model (and ``K``) or an
+:class:`~susp_ros.core.plan.EpisodePlan`, whose linear law gives ``K``.
 
 in SI units per metre of road: m/s^2/m for accelerations, rad/s^2/m for
 pitch and roll accelerations, m/m for travel and tyre deflection, N/m for the
@@ -22,7 +29,7 @@ dynamic tyre load.  It is evaluated in modal form,
 frequency); a design whose eigenvector matrix is ill-conditioned
 (``cond(V) > 1e8``: nearly defective) is evaluated by a direct solve of
 ``(j w I - A_cl) X = B`` at every frequency instead.  Both are tested against
-``control.frequency_response`` and ``scipy.signal.freqresp``.
+``control.frequency_response`` and a direct solve with scipy's LU.
 
 Output names (:data:`FRF_OUTPUTS`, corner labels FL RL FR RR = model corners 1..4):
 ``seat_acc``, ``body_acc`` (CG), ``pitch_acc``, ``roll_acc``, ``travel_XX``
@@ -50,15 +57,15 @@ model; measured roads have rho falling from near 1 at long wavelengths to 0
 at short ones, e.g. rho(n) = exp(-n / n_c) with n_c of a few 0.1 cycle/m.)
 
 Spectral ride comfort on ISO 8608 roads (mean squares integrated over these
-FRFs, the constraints on random roads) is :mod:`susp_ros.core.spectral_comfort`;
-its names are importable from here as well.
+FRFs, the constraints on random roads) is :mod:`susp_ros.core.spectral_comfort`,
+built on the modal form of this module (:func:`modal_form`, :func:`direct_response`).
 """
 from __future__ import annotations
 
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -73,6 +80,11 @@ __all__ = [
     "EXTRA_OUTPUTS",
     "FRF",
     "closed_loop",
+    "system",
+    "feedback_gains",
+    "ModalForm",
+    "modal_form",
+    "direct_response",
     "log_grid",
     "frequency_response",
     "track_response",
@@ -102,10 +114,29 @@ _MODEL_NAME = {**{f"{q}_{c}": f"{q}_{i + 1}" for q in ("travel", "tyre_defl", "w
 _COND_MAX = 1e8
 
 
+class Planned(Protocol):
+    """What the frequency domain needs of an :class:`~susp_ros.core.plan.EpisodePlan` (no import of it here)."""
+
+    @property
+    def model(self) -> FullCarModel: ...
+
+    def linear_gain(self) -> np.ndarray | None: ...
+
+
+def system(source: FullCarModel | Planned, K: Any = None) -> tuple[FullCarModel, Any]:
+    """``(model, K)`` of a model with its gain, or of a plan (its linear law's gain; ``K`` must be None)."""
+    if isinstance(source, FullCarModel):
+        return source, K
+    if K is not None:
+        raise ParameterError("the gain of a plan is its law's: give K only with a model")
+    return source.model, source.linear_gain()
+
+
 # --------------------------------------------------------------------------
 # state space of the closed loop
 # --------------------------------------------------------------------------
-def _gains(model: FullCarModel, K: Any) -> np.ndarray | None:
+def feedback_gains(model: FullCarModel, K: Any) -> np.ndarray | None:
+    """``K`` as (P, 4, 16) for the model's P designs (None stays None); raises on a bad shape or value."""
     if K is None:
         return None
     K = np.asarray(K, dtype=float)
@@ -131,26 +162,28 @@ def _check_outputs(outputs: Sequence[str]) -> tuple[str, ...]:
     return outs
 
 
-def closed_loop(model: FullCarModel, K: Any = None, outputs: Sequence[str] = FRF_OUTPUTS
+def closed_loop(model: FullCarModel | Planned, K: Any = None, outputs: Sequence[str] = FRF_OUTPUTS
                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """State space from road displacement to ``outputs`` under ``F = -K x``.
+    """State space from road displacement to ``outputs`` under ``F = -K x``, road rate included.
 
     Parameters
     ----------
-    model : FullCarModel
-        P designs.
+    model : FullCarModel (P designs) or EpisodePlan (its model and linear law)
     K : None, (4, 16) or (P, 4, 16)
-        Linear state-feedback gain (N per state unit); None = passive.
+        Linear state-feedback gain (N per state unit); None = passive (with a model only).
     outputs : sequence of str
         Names from :data:`FRF_OUTPUTS` and :data:`EXTRA_OUTPUTS`.
 
     Returns
     -------
     A : (P, 16, 16), B : (P, 16, 4), C : (P, r, 16), D : (P, r, 4)
-        ``x' = A x + B Q``, ``y = C x + D Q`` (Q in m, y in SI units).
+        ``z' = A z + B Q``, ``y = C z + D Q`` (Q in m, y in SI units), whose transfer function is
+        ``C (sI - A)^-1 (B_q + s B_d) + D`` of the model's: with a tyre damper (``Bd`` not zero)
+        the state is ``z = x - Bd Q``, so ``B = B_q + A Bd`` and ``D = D_q + C Bd``.
     """
+    model, K = system(model, K)
     outs = _check_outputs(outputs)
-    Kp = _gains(model, K)
+    Kp = feedback_gains(model, K)
     P = model.size
     Cx, Dq, Df = output_matrices(model)
     rows = [OUT[_MODEL_NAME[o.replace("tyre_load", "tyre_defl")]] for o in outs]
@@ -161,10 +194,15 @@ def closed_loop(model: FullCarModel, K: Any = None, outputs: Sequence[str] = FRF
         C -= Dfr @ Kp
     load = np.array([o.startswith("tyre_load_") for o in outs])
     if load.any():
-        # dynamic tyre load -Kt (Z_i - Q_i), the tyre's force on the wheel (ct = 0)
+        # dynamic tyre load -Kt (Z_i - Q_i): the tyre spring's force on the wheel, as the time domain's
+        # tyre_load_ratio_max takes it (a tyre damper's ct (Z_i' - Q_i') is not part of it)
         C[:, load] *= -model.vehicle.kt
         D[:, load] *= -model.vehicle.kt
     B = np.broadcast_to(model.B, (P, N_STATE, 4)).copy()
+    if np.any(model.Bd):
+        # the road rate: (sI - A)^-1 s Bd = Bd + (sI - A)^-1 A Bd, so z = x - Bd Q is a proper realisation
+        B += A @ model.Bd
+        D = D + C @ model.Bd
     return A, B, C, D
 
 
@@ -188,7 +226,7 @@ def _freqs(freqs: Any) -> np.ndarray:
 
 
 @dataclass(frozen=True)
-class _Modal:
+class ModalForm:
     """Modal form of P systems: H(s) = CV diag(1/(s - lam)) VB + D."""
 
     lam: np.ndarray   # (P, n)
@@ -198,8 +236,10 @@ class _Modal:
     direct: np.ndarray  # (P,) bool: evaluate by direct solve instead
 
 
-def _modal(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray,
-           eig: tuple[np.ndarray, np.ndarray] | None = None) -> _Modal:
+def modal_form(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray,
+               eig: tuple[np.ndarray, np.ndarray] | None = None) -> ModalForm:
+    """The modal form of P state spaces (``eig``: their eigendecomposition if known); a design whose
+    eigenvector matrix is ill-conditioned (1-norm condition >= 1e8) is marked ``direct``."""
     lam, V = np.linalg.eig(A) if eig is None else eig
     finite = np.all(np.isfinite(lam), axis=1) & np.all(np.isfinite(V), axis=(1, 2))
     V = np.where(finite[:, None, None], V, np.eye(A.shape[1]))
@@ -212,7 +252,7 @@ def _modal(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray,
     direct = ~finite | ~(np.isfinite(cond) & (cond < _COND_MAX))
     Vs = np.where(direct[:, None, None], np.eye(A.shape[1]), V)
     Vi = np.where(direct[:, None, None], np.eye(A.shape[1]), Vi)
-    return _Modal(lam=np.where(direct[:, None], -1.0, lam), CV=C @ Vs, VB=Vi @ B, D=D.astype(complex),
+    return ModalForm(lam=np.where(direct[:, None], -1.0, lam), CV=C @ Vs, VB=Vi @ B, D=D.astype(complex),
                   direct=direct)
 
 
@@ -223,7 +263,7 @@ def _safe_inv(v: np.ndarray) -> np.ndarray:
         return np.full(v.shape, np.inf, dtype=complex)
 
 
-def _direct(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray, s: np.ndarray) -> np.ndarray:
+def direct_response(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray, s: np.ndarray) -> np.ndarray:
     """H(s) of one system by direct solves, (r, m, nf)."""
     n = A.shape[0]
     M = s[:, None, None] * np.eye(n)[None] - A[None]
@@ -270,14 +310,13 @@ class FRF:
                             for b, i in enumerate(self.inputs)} for a, o in enumerate(self.outputs)}}
 
 
-def frequency_response(model: FullCarModel, freqs: Any = None, K: Any = None,
+def frequency_response(model: FullCarModel | Planned, freqs: Any = None, K: Any = None,
                        outputs: Sequence[str] = FRF_OUTPUTS, method: str = "modal") -> FRF:
     """FRFs from each wheel's road displacement to ``outputs``, passive or under ``F = -K x``.
 
     Parameters
     ----------
-    model : FullCarModel
-        P designs.
+    model : FullCarModel (P designs) or EpisodePlan (its model and linear law; then no ``K``)
     freqs : array_like, optional
         Frequencies in Hz (>= 0); default :func:`log_grid` (0.1 .. 100 Hz, 200 points).
     K : None, (4, 16) or (P, 4, 16)
@@ -295,12 +334,13 @@ def frequency_response(model: FullCarModel, freqs: Any = None, K: Any = None,
     outs = _check_outputs(outputs)
     if method not in ("modal", "direct"):
         raise ParameterError(f"method must be 'modal' or 'direct', got {method!r}")
+    model, K = system(model, K)
     A, B, C, D = closed_loop(model, K, outs)
     P = model.size
     s = 2j * np.pi * f
     H = np.empty((P, len(outs), 4, f.size), dtype=complex)
     if method == "modal":
-        m = _modal(A, B, C, D)
+        m = modal_form(A, B, C, D)
         R = 1.0 / (s[None, None, :] - m.lam[:, :, None])  # (P, n, nf)
         # H[p, r, j, f] = sum_k CV[p, r, k] R[p, k, f] VB[p, k, j] + D
         H[:] = np.einsum("prk,pkf,pkj->prjf", m.CV, R, m.VB, optimize=True) + m.D[..., None]
@@ -308,7 +348,7 @@ def frequency_response(model: FullCarModel, freqs: Any = None, K: Any = None,
     else:
         todo = np.arange(P)
     for p in todo:
-        H[p] = _direct(A[p], B[p], C[p], D[p], s)
+        H[p] = direct_response(A[p], B[p], C[p], D[p], s)
     return FRF(freq_hz=f, outputs=outs, inputs=FRF_INPUTS, H=H)
 
 
@@ -325,13 +365,3 @@ def track_response(frf: FRF, tau: float) -> np.ndarray:
     e = np.exp(-2j * np.pi * frf.freq_hz * tau)
     H = frf.H
     return np.stack([H[:, :, 0] + H[:, :, 1] * e, H[:, :, 2] + H[:, :, 3] * e], axis=2)
-
-
-def __getattr__(name: str) -> Any:
-    """The names of :mod:`susp_ros.core.spectral_comfort` (its ``__all__``), loaded on first use:
-    it imports this module, so this one cannot import it at the top."""
-    from . import spectral_comfort
-
-    if name in spectral_comfort.__all__:
-        return getattr(spectral_comfort, name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

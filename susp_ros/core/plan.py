@@ -172,6 +172,9 @@ class EpisodeConfig:
 
 def _hold(fs: float, controller_rate: float) -> int:
     """Plant steps per controller update; raises unless the controller rate divides the plant rate."""
+    for name, v in (("plant rate", fs), ("controller_rate", controller_rate)):
+        if not (np.isfinite(v) and v > 0):
+            raise ParameterError(f"{name} = {v!r} Hz must be finite and > 0")
     ratio = fs / controller_rate
     if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
         raise ParameterError(f"controller_rate = {controller_rate!r} Hz must divide the plant rate {fs!r} Hz")

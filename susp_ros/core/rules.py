@@ -17,7 +17,9 @@ which are advisory: a design outside Table 2 is evaluated and flagged
 Rules that involve two parameters (the seat must lie on the body) are checked
 where both are known, in :class:`~susp_ros.core.params.Vehicle`.  Road keys
 (``road.<type>.<key>``) are checked by the road classes themselves
-(:func:`susp_ros.core.road.road_key_reason`).
+(:func:`susp_ros.core.road.road_key_reason`), which use the rules of this module;
+:func:`susp_ros.core.road.parameter_reason` answers for every name, road keys
+included (this module, the lowest of the core, imports none of it).
 """
 from __future__ import annotations
 
@@ -136,15 +138,12 @@ LOG_WEIGHT_RULE = Rule(-6.0, 16.0, text="log10 of an LQR state weight")
 def reason(name: str, value: Any) -> str | None:
     """Why ``value`` is not acceptable for parameter ``name``, or None if it is (or ``name`` has no rule).
 
-    ``road.<type>.<key>`` names are answered by the road classes
-    (:func:`susp_ros.core.road.road_key_reason`).
+    ``road.<type>.<key>`` names have no rule here: the road classes answer them
+    (:func:`susp_ros.core.road.parameter_reason` asks both).
     """
     rule = RULES.get(name) or (LOG_WEIGHT_RULE if name.startswith("lqr.log_weight.") else None)
     if rule is not None:
         return rule.reason(name, value)
-    if name.startswith("road."):
-        from .road import road_key_reason
-        return road_key_reason(name, value)
     return None
 
 

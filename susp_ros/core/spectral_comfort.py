@@ -68,7 +68,7 @@ import numpy as np
 
 from ..errors import ParameterError
 from . import iso2631
-from .frequency import CORNERS, _direct, _gains, _modal, closed_loop
+from .frequency import CORNERS, Planned, closed_loop, direct_response, feedback_gains, modal_form, system
 from .metrics import G_COUNT, Limits, body_mode_frequency, ride_frequencies, static_wheel_loads
 from .model import FullCarModel
 from .road import ISO8608Road
@@ -263,21 +263,20 @@ def _threads(threads: int | None) -> int:
     return int(threads)
 
 
-def spectral_metrics(model: FullCarModel, road: ISO8608Road, K: Any = None, *,
+def spectral_metrics(model: FullCarModel | Planned, road: ISO8608Road, K: Any = None, *,
                      quadrature: Quadrature = Quadrature(), coherence: float | Callable[[np.ndarray], np.ndarray] = 0.0,
-                     limits: Limits = Limits(), mode: str | None = None, chunk: int = 256,
+                     limits: Limits | None = None, mode: str | None = None, chunk: int = 256,
                      threads: int | None = None, method: str = "auto") -> SpectralResult:
     """RMS responses of P designs on an ISO 8608 random road, from the FRFs (no simulation).
 
     Parameters
     ----------
-    model : FullCarModel
-        P designs.
+    model : FullCarModel (P designs) or EpisodePlan (its model, linear law, mode and limits)
     road : ISO8608Road
         Class (``gd_n0``), waviness, band ``n_min .. n_max`` (cycle/m), speed (m/s) and
         wheelbase delay ``road.tau``; its random phases are not used.
     K : None, (4, 16) or (P, 4, 16)
-        State feedback ``F = -K x``; None = passive.  A design whose closed loop is
+        State feedback ``F = -K x``; None = passive (with a model only).  A design whose closed loop is
         not asymptotically stable gets NaN metrics, objective
         :data:`~susp_ros.core.metrics.FAILED_OBJECTIVE` and ``feasible = False``.
     quadrature : Quadrature
@@ -285,8 +284,9 @@ def spectral_metrics(model: FullCarModel, road: ISO8608Road, K: Any = None, *,
     coherence : float or callable n -> rho(n)
         Real correlation coefficient of the two tracks (default 0: independent).
     limits : Limits
-        Constraint limits and alpha (see the module docstring for which apply).
-    mode : label stored in the result (default "active" if K is given, else "passive")
+        Constraint limits and alpha (see the module docstring for which apply); default: the plan's,
+        else :class:`~susp_ros.core.metrics.Limits`.
+    mode : label stored in the result (default: the plan's, else "active" if K is given, else "passive")
     chunk : designs per block (memory of the numpy path ~ chunk * 16 * 2 * nodes complex numbers)
     threads : blocks evaluated in parallel threads (default: the CPUs this process may use);
         the results do not depend on it
@@ -300,13 +300,18 @@ def spectral_metrics(model: FullCarModel, road: ISO8608Road, K: Any = None, *,
 
     from .metrics import FAILED_OBJECTIVE
 
+    if not isinstance(model, FullCarModel):  # a plan: its mode and limits unless given
+        mode = mode or getattr(model, "mode", None)
+        limits = limits or getattr(model, "limits", None)
+    model, K = system(model, K)
+    limits = limits or Limits()
     if not isinstance(road, ISO8608Road):
         raise ParameterError(f"spectral metrics need an ISO8608Road, got {type(road).__name__}")
     if method not in ("auto", "numba", "numpy"):
         raise ParameterError(f"method must be 'auto', 'numba' or 'numpy', got {method!r}")
     use_numba = method == "numba" or (method == "auto" and HAVE_NUMBA)
     kern = _kernel() if use_numba else None
-    Kp = _gains(model, K)
+    Kp = feedback_gains(model, K)
     P = model.size
     v = road.speed
     f, wq = quadrature.nodes(v * road.n_min, v * road.n_max)
@@ -329,7 +334,7 @@ def spectral_metrics(model: FullCarModel, road: ISO8608Road, K: Any = None, *,
         A, B, C, D = closed_loop(sub, None if Kp is None else Kp[sl], rows)
         eig_p = np.linalg.eig(sub.A)
         fn[sl] = body_mode_frequency(sub, eig=eig_p)
-        m = _modal(A, B, C, D, eig=eig_p if Kp is None else None)
+        m = modal_form(A, B, C, D, eig=eig_p if Kp is None else None)
         stable[sl] = np.all(m.lam.real < 0, axis=1) & ~m.direct
         if kern is not None:
             kern(m.lam, np.ascontiguousarray(m.CV.transpose(0, 2, 1)), m.VB, m.D, s, e, rho, gq, gw, gj, _N_ACC,
@@ -345,7 +350,7 @@ def spectral_metrics(model: FullCarModel, road: ISO8608Road, K: Any = None, *,
             var_w[sl] = S[:, :_N_ACC] @ gw
             var_j[sl] = S[:, :_N_ACC] @ gj
         for p in np.where(m.direct)[0]:  # nearly defective: direct solve
-            Hd = _direct(A[p], B[p], C[p], D[p], s)
+            Hd = direct_response(A[p], B[p], C[p], D[p], s)
             HL1, HR1 = Hd[:, 0] + Hd[:, 1] * e, Hd[:, 2] + Hd[:, 3] * e
             S1 = np.abs(HL1) ** 2 + np.abs(HR1) ** 2 + 2.0 * rho * (HL1 * HR1.conj()).real
             var[sl.start + p] = S1 @ gq

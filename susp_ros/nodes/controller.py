@@ -34,8 +34,8 @@ from susp_interfaces.msg import ActuatorCommand, VehicleState
 from susp_interfaces.srv import ResetEpisode
 
 from ..core import lqr as lqr_mod
-from ..core.control import LAW_PARAMS, LAWS, clip_forces, force_limit, make_law
-from ..core.model import build_model
+from ..core.control import LAW_PARAMS, LAWS, clip_forces, force_limit
+from ..core.plan import EpisodePlan
 from ..dds import flush, wait_matched
 from ..errors import SuspError
 from ..topics import TOPIC_COMMAND, TOPIC_STATE, reset_service_name
@@ -119,16 +119,9 @@ class ControllerNode(SuspNode):
         """The core law of this episode for the plant's design and vehicle (raises SuspError)."""
         name = str(p["law"])
         params = {q.name: float(p[f"{name}.{q.name}"]) for q in LAW_PARAMS[name]}
-        if name == "lqr":
-            model = build_model(vehicle, [design])
-            groups = {k[len("lqr.log_weight."):]: v for k, v in p.items() if k.startswith("lqr.log_weight.")}
-            K = lqr_mod.lqr_gain(model.A[0], model.G, lqr_mod.log_weights(groups), float(p["lqr.r"]))
-            return make_law("lqr", vehicle, 1, lqr_gain=K[None])
-        law = make_law(name, vehicle, 1, params)
-        if name == "semi_skyhook" and not (design.cf == design.cr == params["c_min"]):
-            raise SuspError(f"semi_skyhook replaces the suspension dampers: the plant's cf ({design.cf:g}) and "
-                            f"cr ({design.cr:g}) must equal semi_skyhook.c_min ({params['c_min']:g} N s/m)")
-        return law
+        groups = {k[len("lqr.log_weight."):]: v for k, v in p.items() if k.startswith("lqr.log_weight.")}
+        return EpisodePlan.for_controller(vehicle, design, name, params, lqr_log_weights=lqr_mod.log_weights(groups),
+                                          lqr_r=float(p["lqr.r"])).law
 
     def state_callback(self, msg: VehicleState) -> None:
         with self.lane.lock:

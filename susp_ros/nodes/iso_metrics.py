@@ -22,7 +22,8 @@ from susp_interfaces.srv import ResetEpisode
 from ..core.evaluate import BatchResult
 from ..core.iso2631 import comfort_label
 from ..core.metrics import NEEDED_OUTPUTS, EpisodeAccumulator, Limits
-from ..core.model import build_model, output_matrices, outputs
+from ..core.model import outputs
+from ..core.plan import EpisodePlan
 from ..dds import flush, wait_matched
 from ..errors import SuspError
 from ..topics import TOPIC_PROGRESS, TOPIC_RESULT, TOPIC_STATE, reset_service_name
@@ -63,14 +64,15 @@ class IsoMetricsNode(SuspNode):
     def _reset(self, req: ResetEpisode.Request, resp: ResetEpisode.Response) -> ResetEpisode.Response:
         try:
             self._design = design_from_msg(req.design)
-            self._model = build_model(vehicle_from_msg(req.vehicle), [self._design])
+            plan = EpisodePlan.for_plant(vehicle_from_msg(req.vehicle), self._design, req.mode,
+                                         float(req.plant_rate), float(req.duration))
         except SuspError as exc:
             resp.success, resp.message = False, str(exc)
             self._episode = None
             return resp
-        cx, dq, df = output_matrices(self._model)
-        rows = list(NEEDED_OUTPUTS)
-        self._cx, self._dq, self._df = cx[0, rows], dq[0, rows], df[0, rows]
+        self._model = plan.model
+        cx, dq, df = plan.output_rows(NEEDED_OUTPUTS)
+        self._cx, self._dq, self._df = cx[0], dq[0], df[0]
         self._fs = float(req.plant_rate)
         self._n_steps = int(round(float(req.duration) * self._fs))
         self._duration = float(req.duration)

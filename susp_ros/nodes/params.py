@@ -18,8 +18,8 @@ from typing import Any
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType
 
 from ..core.params import load_params_file, yaml_loader
+from ..core.road import parameter_reason as core_reason
 from ..core.rules import LOG_WEIGHT_RULE, RULES, Rule
-from ..core.rules import reason as core_reason
 from ..errors import ConfigError
 
 __all__ = ["ParamSpec", "core_spec", "qos_depth_spec", "FLUSH_SPEC", "check_params_files"]
@@ -44,7 +44,7 @@ class ParamSpec:
     positive : reject values <= 0
     read_only : cannot be changed after start-up
     choices : allowed values for strings
-    core : validated by the core's rule of the same name (:func:`susp_ros.core.rules.reason`);
+    core : validated by the core's rule of the same name (:func:`susp_ros.core.road.parameter_reason`);
         always so for ``vehicle.*``, ``design.*``, ``lqr.*`` and ``road.*``
     """
 

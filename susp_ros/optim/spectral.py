@@ -1,10 +1,10 @@
 """Optimisation for ride comfort on ISO 8608 random roads, with the frequency-domain evaluator.
 
 :class:`SpectralEvaluator` is an :data:`~susp_ros.optim.problem.EvaluateFn` on
-:func:`susp_ros.core.frequency.spectral_metrics`: the objective is the
+:func:`susp_ros.core.spectral_comfort.spectral_metrics`: the objective is the
 spectral ``seat_wrms`` (ISO 2631-1 Wk) on the road, penalised with the
 paper's constraints that apply on random roads (g1..g10 with 3 sigma values,
-g15, g17; see :mod:`susp_ros.core.frequency`).  Passive: the six design
+g15, g17; see :mod:`susp_ros.core.spectral_comfort`).  Passive: the six design
 variables; active: the design with the LQR of the configured weights, or with
 ``with_lqr`` also the LQR log10 weights of the search space (an LQR is
 designed per candidate, which then dominates the cost).
@@ -21,11 +21,11 @@ from typing import Any
 import numpy as np
 
 from ..core import lqr as lqr_mod
-from ..core.frequency import Quadrature, spectral_metrics
 from ..core.metrics import FAILED_OBJECTIVE, Limits
-from ..core.model import build_model
 from ..core.params import DESIGN_NAMES, Vehicle
+from ..core.plan import EpisodePlan
 from ..core.road import ISO8608Road
+from ..core.spectral_comfort import Quadrature, spectral_metrics
 from ..errors import ParameterError
 from .problem import SearchSpace
 
@@ -69,16 +69,13 @@ class SpectralEvaluator:
     def __call__(self, X: np.ndarray) -> list[dict[str, Any]]:
         X = self.space.check(X)
         D, W = self.space.split_batch(X, self.base_w)
-        model = build_model(self.vehicle, D)
-        K = None
-        errors: list[str | None] = [None] * len(X)
-        if self.mode == "active":
-            K, errors = lqr_mod.lqr_gains(model.A, model.G, W, self.lqr_r)
-            K = np.where(np.isnan(K), 0.0, K)
-        res = spectral_metrics(model, self.road, K, quadrature=self.quadrature, limits=self.limits, mode=self.mode)
+        # the frequency domain needs no discretisation: the plan's is built only when asked for
+        plan = EpisodePlan.build(self.vehicle, D, mode=self.mode, law="lqr", lqr_log_weights=W, lqr_r=self.lqr_r,
+                                 limits=self.limits)
+        res = spectral_metrics(plan, self.road, quadrature=self.quadrature)
         out = res.to_dicts()
         nd = len(DESIGN_NAMES)
-        for r, x, err in zip(out, X, errors, strict=True):
+        for r, x, err in zip(out, X, plan.lqr_errors, strict=True):
             if err is not None:
                 r.update(objective=FAILED_OBJECTIVE, feasible=False, error=err)
             if self.space.with_lqr:

@@ -119,9 +119,10 @@ def _model_and_gain(law: str | None, params: dict[str, Any]) -> tuple[Any, Any]:
 def compute() -> dict[str, Any]:
     """Every golden value, as plain JSON types."""
     from susp_ros.core.evaluate import evaluate, metrics_from_states, time_histories
-    from susp_ros.core.frequency import FRF_OUTPUTS, frequency_response, spectral_metrics
+    from susp_ros.core.frequency import FRF_OUTPUTS, frequency_response
     from susp_ros.core.params import PAPER_DESIGNS
     from susp_ros.core.road import ISO8608Road
+    from susp_ros.core.spectral_comfort import spectral_metrics
 
     designs = _designs()
     out: dict[str, Any] = {"evaluate": {}, "time_histories": {}, "metrics_from_states": {},

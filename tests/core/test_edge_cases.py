@@ -21,7 +21,7 @@ from susp_ros.core.metrics import FAILED_OBJECTIVE, static_wheel_loads
 from susp_ros.core.model import build_model
 from susp_ros.core.params import DESIGN_BOUNDS, DESIGN_NAMES, PAPER_DESIGNS, Design, Vehicle, out_of_bounds
 from susp_ros.core.road import Bump, MeasuredRoad, PaperDoubleDepression, Pothole, Step, sample_road
-from susp_ros.core.rules import reason
+from susp_ros.core.road import parameter_reason as reason  # the nodes' validator: the rules and the road keys
 from susp_ros.core.simulate import Controller, stepper_response
 from susp_ros.errors import ConfigError, DesignError, ParameterError
 

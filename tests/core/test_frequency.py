@@ -19,6 +19,7 @@ from scipy import stats
 
 from susp_ros.core import frequency as fq
 from susp_ros.core import lqr
+from susp_ros.core import spectral_comfort as sc
 from susp_ros.core.discretize import discretize
 from susp_ros.core.evaluate import EpisodeConfig, evaluate, time_histories
 from susp_ros.core.metrics import FAILED_OBJECTIVE, Limits
@@ -131,7 +132,7 @@ def test_nearly_defective_designs_fall_back_to_direct_solve(monkeypatch):
     f = fq.log_grid(0.1, 100.0, 30)
     modal = fq.frequency_response(m, f).H
     monkeypatch.setattr(fq, "_COND_MAX", 1.0)  # every design counts as nearly defective
-    assert fq._modal(*fq.closed_loop(m)).direct.all()
+    assert fq.modal_form(*fq.closed_loop(m)).direct.all()
     assert np.allclose(fq.frequency_response(m, f).H, modal, rtol=1e-9)
 
 
@@ -226,7 +227,7 @@ def _road(cls="C", speed=20.0, **kw):
     return ISO8608Road(cls, speed, a=V.a, b=V.b, **kw)
 
 
-_RMS_KEYS = [k for k in fq.SPECTRAL_KEYS if "freq" not in k] + ["travel_rms", "tyre_defl_rms", "tyre_load_rms"]
+_RMS_KEYS = [k for k in sc.SPECTRAL_KEYS if "freq" not in k] + ["travel_rms", "tyre_defl_rms", "tyre_load_rms"]
 
 
 @pytest.mark.parametrize("speed", [10.0, 40.0])
@@ -236,8 +237,8 @@ def test_quadrature_is_converged_to_1e_4(speed):
     m = build_model(V, X)
     K = lqr.lqr_gains(m.A, m.G, lqr.log_weights())[0]
     for KK in (None, K):
-        ref = fq.spectral_metrics(m, _road(speed=speed), KK, quadrature=fq.Quadrature(120, 8)).metrics
-        got = fq.spectral_metrics(m, _road(speed=speed), KK).metrics
+        ref = sc.spectral_metrics(m, _road(speed=speed), KK, quadrature=sc.Quadrature(120, 8)).metrics
+        got = sc.spectral_metrics(m, _road(speed=speed), KK).metrics
         for k in _RMS_KEYS:
             assert np.max(np.abs(got[k] / ref[k] - 1.0)) < 1e-4, k
 
@@ -255,7 +256,7 @@ def test_spectral_integral_equals_brute_force_with_python_control():
     S = np.abs(H[:, 0] + H[:, 1] * e) ** 2 + np.abs(H[:, 2] + H[:, 3] * e) ** 2  # (3, nf)
     Gq = road.psd(f / 25.0) / 25.0
     wk2 = np.abs(fq.iso2631.analog_response("Wk", f)) ** 2
-    res = fq.spectral_metrics(m, road).metrics
+    res = sc.spectral_metrics(m, road).metrics
     from scipy.integrate import simpson as trap
     assert math.sqrt(trap(S[0] * Gq * wk2, f)) == pytest.approx(res["seat_wrms"][0], rel=1e-4)
     assert math.sqrt(trap(S[0] * Gq, f)) == pytest.approx(res["seat_acc_rms"][0], rel=1e-4)
@@ -265,8 +266,8 @@ def test_spectral_integral_equals_brute_force_with_python_control():
 
 def test_rms_scales_with_the_square_root_of_the_road_class():
     m = build_model(V, [GP])
-    a = fq.spectral_metrics(m, _road("A")).metrics
-    e = fq.spectral_metrics(m, _road("E")).metrics
+    a = sc.spectral_metrics(m, _road("A")).metrics
+    e = sc.spectral_metrics(m, _road("E")).metrics
     for k in _RMS_KEYS:
         assert np.allclose(e[k], 16.0 * a[k], rtol=1e-12), k  # Gd(n0): 4096e-6 / 16e-6 = 256
 
@@ -275,9 +276,9 @@ def test_numba_kernel_equals_numpy_path_and_threads_do_not_matter():
     m = build_model(V, _random_designs(50, seed=2))
     K = lqr.lqr_gains(m.A, m.G, lqr.log_weights())[0]
     for KK in (None, K):
-        ref = fq.spectral_metrics(m, _road(), KK, method="numpy", threads=1).metrics
+        ref = sc.spectral_metrics(m, _road(), KK, method="numpy", threads=1).metrics
         for kw in (dict(threads=1), dict(threads=2, chunk=7)):
-            got = fq.spectral_metrics(m, _road(), KK, **kw).metrics
+            got = sc.spectral_metrics(m, _road(), KK, **kw).metrics
             for k in _RMS_KEYS + ["force_rms", "objective"]:
                 assert np.allclose(got[k], ref[k], rtol=1e-12, atol=0), k
 
@@ -288,23 +289,23 @@ def test_coherent_tracks():
     veh = Vehicle(yp=0.0)
     m = build_model(veh, [GP])
     road = ISO8608Road("C", 20.0, a=veh.a, b=veh.b)
-    one = fq.spectral_metrics(m, road, coherence=1.0).metrics
-    ind = fq.spectral_metrics(m, road).metrics
+    one = sc.spectral_metrics(m, road, coherence=1.0).metrics
+    ind = sc.spectral_metrics(m, road).metrics
     assert one["roll_acc_rms"][0] < 1e-6 * ind["roll_acc_rms"][0]
-    q = fq.Quadrature()
+    q = sc.Quadrature()
     f, w = q.nodes(20.0 * road.n_min, 20.0 * road.n_max)
     frf = fq.frequency_response(m, f, outputs=("seat_acc",))
     T = fq.track_response(frf, road.tau)[0, 0]
     gq = road.psd(f / 20.0) / 20.0 * w * np.abs(fq.iso2631.analog_response("Wk", f)) ** 2
     assert math.sqrt(np.sum(np.abs(T[0] + T[1]) ** 2 * gq)) == pytest.approx(one["seat_wrms"][0], rel=1e-10)
-    part = fq.spectral_metrics(m, road, coherence=lambda n: np.exp(-n / 0.2)).metrics
+    part = sc.spectral_metrics(m, road, coherence=lambda n: np.exp(-n / 0.2)).metrics
     assert ind["seat_wrms"][0] < part["seat_wrms"][0] < one["seat_wrms"][0] or \
         one["seat_wrms"][0] < part["seat_wrms"][0] < ind["seat_wrms"][0]
 
 
 # ------------------------------------------------------------------ constraints
 def test_spectral_constraints_by_hand():
-    r = fq.spectral_metrics(build_model(V, [GP]), _road()).one(0)
+    r = sc.spectral_metrics(build_model(V, [GP]), _road()).one(0)
     L = Limits()
     g = r["g"]
     assert g[0] == pytest.approx(r["seat_wrms"] - L.seat_wrms)
@@ -330,11 +331,11 @@ def test_unstable_feedback_fails_only_that_candidate():
     m = build_model(V, [GP, GP])
     K = np.zeros((2, 4, 16))
     K[1, :, 3] = -40000.0  # positive body-velocity feedback: unstable
-    res = fq.spectral_metrics(m, _road(), K)
+    res = sc.spectral_metrics(m, _road(), K)
     assert res.metrics["objective"][1] == FAILED_OBJECTIVE and not res.metrics["feasible"][1]
     assert np.isnan(res.metrics["seat_wrms"][1]) and res.one(1)["error"]
     assert np.isfinite(res.metrics["seat_wrms"][0]) and res.one(0)["error"] is None
-    passive = fq.spectral_metrics(build_model(V, [GP]), _road()).metrics
+    passive = sc.spectral_metrics(build_model(V, [GP]), _road()).metrics
     assert res.metrics["seat_wrms"][0] == pytest.approx(passive["seat_wrms"][0], rel=1e-12)
 
 
@@ -354,11 +355,11 @@ def test_bad_spectral_arguments():
     m = build_model(V, [GP])
     from susp_ros.core.road import Bump
     with pytest.raises(ParameterError, match="ISO8608Road"):
-        fq.spectral_metrics(m, Bump(height=0.05, length=1.0))
+        sc.spectral_metrics(m, Bump(height=0.05, length=1.0))
     with pytest.raises(ParameterError, match="coherence"):
-        fq.spectral_metrics(m, _road(), coherence=1.5)
+        sc.spectral_metrics(m, _road(), coherence=1.5)
     with pytest.raises(ParameterError, match="Quadrature"):
-        fq.Quadrature(0, 6)
+        sc.Quadrature(0, 6)
 
 
 # ------------------------------------------------------------------ against the time domain
@@ -456,7 +457,7 @@ def test_time_domain_random_roads_agree_with_spectral_within_confidence_interval
         seat.append(s_)
         travel.append(t_)
     seat, travel = np.array(seat), np.array(travel)
-    spec = fq.spectral_metrics(build_model(V, [GP]), _road("C", 20.0)).metrics
+    spec = sc.spectral_metrics(build_model(V, [GP]), _road("C", 20.0)).metrics
     tq = stats.t.ppf(0.9995, n_ep - 1)
     for name, samples, target in (("seat_wrms^2", seat, spec["seat_wrms"][0] ** 2),
                                   *((f"travel_rms^2 {c}", travel[:, i], spec["travel_rms"][0, i] ** 2)

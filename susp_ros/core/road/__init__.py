@@ -52,6 +52,7 @@ from .registry import (
     RoadParameter,
     RoadType,
     make_road,
+    parameter_reason,
     road_from_flat,
     road_key_reason,
     road_keys,
@@ -59,6 +60,7 @@ from .registry import (
 )
 
 __all__ = [
+    "parameter_reason",
     "DEFAULT_A",
     "DEFAULT_B",
     "ISO8608_CLASSES",

@@ -16,12 +16,14 @@ from typing import Any
 import numpy as np
 
 from ...errors import ConfigError
+from ..rules import reason
 from .base import DEFAULT_A, DEFAULT_B, Road
 from .events import Bump, PaperDoubleDepression, Pothole, Step
 from .iso8608 import ISO8608Road
 from .measured import MeasuredRoad
 
 __all__ = ["RoadType", "ROAD_TYPES", "RoadParameter", "CSV_KEYS", "make_road", "road_keys", "road_key_reason",
+           "parameter_reason",
            "road_parameters", "road_from_flat"]
 
 #: values of the required keys while another key of the same road is checked alone (and node defaults)
@@ -171,6 +173,14 @@ def make_road(spec: Mapping[str, Any], *, a: float = DEFAULT_A, b: float = DEFAU
             f"road type {kind!r} requires key(s) {', '.join(map(repr, missing))}; valid keys: type, {names}"
         )
     return entry.factory(**params, a=a, b=b)
+
+
+def parameter_reason(name: str, value: Any) -> str | None:
+    """Why ``value`` is not acceptable for parameter ``name``, or None: :func:`road_key_reason` for
+    ``road.*`` names, :func:`susp_ros.core.rules.reason` for every other (the nodes ask this one)."""
+    if name.startswith("road."):
+        return road_key_reason(name, value)
+    return reason(name, value)
 
 
 def road_key_reason(name: str, value: Any) -> str | None:

@@ -5,6 +5,7 @@
 * closed forms: the seat as a single-DOF base-excited oscillator (any design, any feedback
   law), the symmetric car on an in-phase road as a quarter car carrying the seat;
 * statics: at 0 Hz the passive car follows an in-phase road exactly;
+* the second-order equations M, C, K with the road entering as Bq Q + Bqd Q' (tyre damper ct > 0);
 * the time-domain simulator: steady-state sinusoid response, and the mean over random
   ISO 8608 episodes of the Wk-weighted seat acceleration and travel mean squares, which must
   agree with the spectral values within their sampling confidence interval.
@@ -78,6 +79,80 @@ def test_frf_equals_python_control(case):
     # and the direct-solve path of the module
     direct = fq.frequency_response(m, f, K=K, outputs=ALL_OUT, method="direct")
     assert np.max(np.abs(direct.H[0] - ref) / scale) < 1e-9
+
+
+# ------------------------------------------------------------------ the tyre damper's road rate (ct > 0)
+VCT = Vehicle(ct=2000.0)
+CT_FREQS = np.array([0.5, 1.3, 4.0, 8.0, 12.0, 15.0, 30.0])
+CT_OUT = ("seat_acc", "body_acc", "pitch_acc", "roll_acc", *(f"travel_{c}" for c in fq.CORNERS),
+          *(f"tyre_defl_{c}" for c in fq.CORNERS), *(f"tyre_load_{c}" for c in fq.CORNERS))
+
+
+def _second_order_frf(m, f):
+    """The FRF of the passive car from its second-order equations alone, written here:
+    (-w^2 M + j w C + K) q = (Bq + j w Bqd) Q, then the outputs as the model's docstring defines them
+    (accelerations -w^2 q, travel z_body(corner) - Z_i, tyre deflection Z_i - Q_i, tyre load -Kt deflection)."""
+    corners = [(VCT.a, VCT.w), (-VCT.b, VCT.w), (VCT.a, -VCT.w), (-VCT.b, -VCT.w)]
+    H = np.empty((len(CT_OUT), 4, f.size), dtype=complex)
+    for k, w in enumerate(2 * np.pi * f):
+        q = np.linalg.solve(-w * w * m.M + 1j * w * m.C[0] + m.K[0], m.Bq + 1j * w * m.Bqd)  # (8 dof, 4 inputs)
+        acc = -w * w * q
+        rows = [acc[0], acc[1], acc[3], acc[2]]                       # seat, body, pitch, roll
+        rows += [q[1] - x * q[3] + y * q[2] - q[4 + i] for i, (x, y) in enumerate(corners)]
+        defl = [q[4 + i] - np.eye(4)[i] for i in range(4)]
+        rows += defl + [-VCT.kt * d for d in defl]
+        H[:, :, k] = np.array(rows)
+    return H
+
+
+def test_frf_with_tyre_damping_equals_the_second_order_equations():
+    """ct = 2000 N s/m: the FRF (modal and direct) equals the solve of M, C, K with the road entering as
+    Bq Q + Bqd Q'; without the road-rate input (the frequency domain before the plan) it does not (by up to
+    ~50 %, the issue's reproduction), so the oracle can tell."""
+    from dataclasses import replace
+
+    m = build_model(VCT, [GP])
+    assert np.any(m.Bqd) and np.any(m.Bd)
+    ref = _second_order_frf(m, CT_FREQS)
+    scale = np.max(np.abs(ref), axis=-1, keepdims=True)
+    for method in ("modal", "direct"):
+        got = fq.frequency_response(m, CT_FREQS, outputs=CT_OUT, method=method).H[0]
+        assert np.max(np.abs(got - ref) / scale) < 1e-9, method
+    old = fq.frequency_response(replace(m, Bd=np.zeros_like(m.Bd)), CT_FREQS, outputs=CT_OUT).H[0]
+    i, j = CT_OUT.index("seat_acc"), 0
+    assert np.max(np.abs(old[i, j] - ref[i, j]) / np.abs(ref[i, j])) > 0.3
+    # ct = 0: the same oracle, and the frequency domain's matrices are the model's B and D untouched
+    m0 = build_model(V, [GP])
+    assert np.max(np.abs(fq.frequency_response(m0, CT_FREQS, outputs=CT_OUT).H[0] - _second_order_frf(m0, CT_FREQS))
+                  / scale) < 1e-9
+    A, B, C, D = fq.closed_loop(m0, None, CT_OUT)
+    assert np.array_equal(B[0], m0.B)
+
+
+def test_closed_loop_frf_with_tyre_damping_equals_python_control():
+    """LQR closed loop, ct = 2000: python-control's FRF of x' = (A - G K) x + [B Bd] [Q; Q'],
+    y = (Cx - Df K) x + Dq Q, built here from the model's matrices, gives H = H_Q + j w H_Q'."""
+    import control
+
+    from susp_ros.core.plan import EpisodePlan
+
+    m = build_model(VCT, [GA])
+    K = _lqr(GA, VCT)
+    Cx, Dq, Df = output_matrices(m)
+    names = {"travel": "travel", "tyre_defl": "tyre_defl"}
+    rows = []
+    for o in CT_OUT[:12]:
+        q_, _, c = o.rpartition("_")
+        rows.append(OUT[f"{names[q_]}_{fq.CORNERS.index(c) + 1}"] if q_ in names else OUT[o])
+    C = Cx[0, rows] - Df[0, rows] @ K
+    sys = control.ss(m.A[0] - m.G @ K, np.hstack([m.B, m.Bd]), C, np.hstack([Dq[0, rows], np.zeros((12, 4))]))
+    w = 2 * np.pi * CT_FREQS
+    R = np.asarray(control.frequency_response(sys, w).complex)             # (12, 8, nf)
+    ref = R[:, :4] + 1j * w * R[:, 4:]
+    plan = EpisodePlan.build(VCT, [GA], mode="active", law="lqr")          # the same LQR, by the plan
+    got = fq.frequency_response(plan, CT_FREQS, outputs=CT_OUT[:12]).H[0]
+    scale = np.max(np.abs(ref), axis=-1, keepdims=True)
+    assert np.max(np.abs(got - ref) / scale) < 1e-9
 
 
 def test_closed_loop_output_rows_are_the_models():
@@ -419,50 +494,65 @@ def test_time_domain_sinusoid_steady_state_converges_to_closed_loop_frf():
     assert np.all(e4 < e1 / 3.5) and np.all(e4 > e1 / 4.5)
 
 
-def _ms_window(design, road, t1, t2, mode="passive"):
+def _ms_window(design, road, t1, t2, mode="passive", vehicle=V):
     """Time-domain mean squares over [t1, t2] of one episode of the batch evaluator (seat_wrms^2 over the
     window from the sums of squares of two episodes, 0..t1 and 0..t2, which share their first t1 seconds)
-    and of the travel from the core's modal simulator."""
+    and of the travel and tyre deflection from the core's modal simulator (road rate included)."""
     fs = 1000.0
-    r1, r2 = (evaluate([design], EpisodeConfig(road=road, duration=T, mode=mode)).metrics["seat_wrms"][0]
-              for T in (t1, t2))
+    r1, r2 = (evaluate([design], EpisodeConfig(vehicle=vehicle, road=road, duration=T, mode=mode)
+                       ).metrics["seat_wrms"][0] for T in (t1, t2))
     n1, n2 = int(round(t1 * fs)) + 1, int(round(t2 * fs)) + 1
     seat = (r2 ** 2 * n2 - r1 ** 2 * n1) / (n2 - n1)
-    m = build_model(V, [design])
-    disc = discretize(m.A, m.B, m.G, 1.0 / fs)
+    m = build_model(vehicle, [design])
+    disc = discretize(m.A, m.B, m.G, 1.0 / fs, Bd=m.Bd)
     Cx, Dq, _ = output_matrices(m)
-    rows = [OUT[f"travel_{i}"] for i in range(1, 5)]
+    rows = [OUT[f"{k}_{i}"] for k in ("travel", "tyre_defl") for i in range(1, 5)]
     _, q, _ = sample_road(road, t2, fs)
-    acc = np.zeros(4)
+    acc = np.zeros(8)
 
     def consume(k0, Y):
         k = np.arange(k0, k0 + Y.shape[2])
         acc[:] += (Y[0][:, k >= n1] ** 2).sum(axis=1)
 
-    K = None if mode == "passive" else _lqr(design)[None]
+    K = None if mode == "passive" else _lqr(design, vehicle)[None]
     modal_response(disc, q, K, Cx[:, rows], Dq[:, rows], consume)
     return seat, acc / (n2 - n1)
 
 
-def test_time_domain_random_roads_agree_with_spectral_within_confidence_interval():
+@pytest.mark.parametrize("ct", [0.0, 2000.0])
+def test_time_domain_random_roads_agree_with_spectral_within_confidence_interval(ct):
     """12 ISO 8608 class C episodes at 20 m/s (seeds 0..11), each averaged over t = 5..65 s (the start-up
-    transient discarded), paper GA passive design.  The mean of the episodes' mean squares must contain the
+    transient discarded), paper GA passive design, without and with a tyre damper (ct = 2000 N s/m, whose
+    road-rate input the time domain has always had).  The mean of the episodes' mean squares must contain the
     spectral value within its 99.9 % confidence interval (Student t, 11 degrees of freedom); the interval is
-    about +-5 % (seat) and +-9 % (travel) here, so the test can fail."""
+    about +-5 % (seat), +-9 % (travel) and +-6 % (tyre deflection) here, so the test can fail: with ct = 2000
+    the spectral values without the road rate (seat_wrms^2 -8 %, tyre deflection^2 -30 %) lie outside it."""
+    from dataclasses import replace
+
+    vehicle = Vehicle(ct=ct)
     n_ep, t1, t2 = 12, 5.0, 65.0
-    seat, travel = [], []
+    seat, wheel = [], []
     for seed in range(n_ep):
         road = _road("C", 20.0, seed=seed, n_components=300)
-        s_, t_ = _ms_window(GP, road, t1, t2)
+        s_, t_ = _ms_window(GP, road, t1, t2, vehicle=vehicle)
         seat.append(s_)
-        travel.append(t_)
-    seat, travel = np.array(seat), np.array(travel)
-    spec = sc.spectral_metrics(build_model(V, [GP]), _road("C", 20.0)).metrics
+        wheel.append(t_)
+    seat, wheel = np.array(seat), np.array(wheel)
+    m = build_model(vehicle, [GP])
+    spec = sc.spectral_metrics(m, _road("C", 20.0)).metrics
     tq = stats.t.ppf(0.9995, n_ep - 1)
-    for name, samples, target in (("seat_wrms^2", seat, spec["seat_wrms"][0] ** 2),
-                                  *((f"travel_rms^2 {c}", travel[:, i], spec["travel_rms"][0, i] ** 2)
-                                    for i, c in enumerate(fq.CORNERS))):
+    checks = [("seat_wrms^2", seat, spec["seat_wrms"][0] ** 2, "seat_wrms", None)]
+    checks += [(f"{k}^2 {c}", wheel[:, 4 * j + i], spec[k][0, i] ** 2, k, i)
+               for j, k in enumerate(("travel_rms", "tyre_defl_rms")) for i, c in enumerate(fq.CORNERS)]
+    old = sc.spectral_metrics(replace(m, Bd=np.zeros_like(m.Bd)), _road("C", 20.0)).metrics if ct else None
+    outside = []
+    for name, samples, target, key, i in checks:
         mean = samples.mean()
         half = tq * samples.std(ddof=1) / math.sqrt(n_ep)
         assert half < 0.12 * target, (name, half / target)       # a meaningful interval
         assert abs(mean - target) <= half, (name, mean, target, half)
+        if old is not None:
+            o = old[key][0] if i is None else old[key][0, i]
+            outside.append(abs(mean - o ** 2) > half)
+    if old is not None:  # the frequency domain without the road rate is refused by the same intervals
+        assert outside[0] and all(outside[5:]), outside

@@ -2,19 +2,22 @@
 from __future__ import annotations
 
 import argparse
+from collections.abc import Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from .core.lqr import WEIGHT_GROUPS, log_weights
-from .core.params import load_params_file, vehicle_from_mapping
+from .core.params import load_params_file, vehicle_from_mapping, yaml_loader
 from .core.road import road_from_flat  # re-exported: the road registry's
 from .errors import ConfigError
+from .parameters import ROAD_FLAGS, add_flags, lqr_groups, node_keys
 
 if TYPE_CHECKING:  # core.evaluate (the batch evaluator) is imported where an EpisodeConfig is built:
     from .core.evaluate import EpisodeConfig  # the road node, which needs only road_from_flat, never loads it
 
 __all__ = ["add_episode_arguments", "episode_config_from_args", "episode_config_from_flat", "config_dir",
-           "road_from_flat", "add_controller_arguments", "controller_from_args"]
+           "road_from_flat", "add_controller_arguments", "controller_from_args", "add_road_arguments", "road_flat",
+           "road_flags_given"]
 
 
 def config_dir() -> Path:
@@ -29,27 +32,65 @@ def config_dir() -> Path:
     return Path(__file__).resolve().parent.parent / "config"
 
 
-def add_episode_arguments(p: argparse.ArgumentParser) -> None:
-    """Arguments shared by ``eval``, ``sim`` and ``optimize``."""
-    p.add_argument("--mode", choices=("passive", "active"), default=None,
-                   help="passive (no actuator) or active (LQR); default: from the design name, else passive")
-    p.add_argument("--duration", type=float, default=10.0, help="episode duration (s), default 10")
-    p.add_argument("--rate", type=float, default=1000.0, help="plant rate (Hz), default 1000")
-    p.add_argument("--controller-rate", type=float, default=None,
-                   help="LQR update rate (Hz), dividing the plant rate; default: the plant rate")
-    p.add_argument("--force-limit", type=float, default=None, help="actuator force limit (N), default none")
+def add_episode_arguments(p: argparse.ArgumentParser, command: str = "eval") -> None:
+    """The episode's arguments of ``eval`` and ``freq``: the table's flags of ``command``
+    (:mod:`susp_ros.parameters`) and ``--params-file``."""
+    add_flags(p, command)
     p.add_argument("--params-file", action="append", default=[], metavar="YAML",
                    help="ROS parameter file(s) with vehicle.*, road.*, lqr.* keys (may repeat)")
-    add_controller_arguments(p)
 
 
-def add_controller_arguments(p: argparse.ArgumentParser) -> None:
+def add_controller_arguments(p: argparse.ArgumentParser, command: str = "eval") -> None:
     """``--controller NAME`` and repeatable ``--controller-param KEY=VALUE`` (``eval`` and ``sim``)."""
-    from .core.control import LAWS
-    p.add_argument("--controller", choices=LAWS, default=None,
-                   help="control law of the active episode (implies --mode active; default lqr)")
-    p.add_argument("--controller-param", action="append", default=[], metavar="KEY=VALUE",
-                   help="a parameter of the law, e.g. c_sky=3000 (N s/m; may repeat; see docs/core.md)")
+    add_flags(p, command, only=("--controller", "--controller-param"))
+
+
+def add_road_arguments(p: argparse.ArgumentParser, command: str) -> None:
+    """The road's flags (``--road``, ``--road-class``, ``--speed``, ``--road-param``; both methods)."""
+    add_flags(p, command, only=ROAD_FLAGS)
+
+
+def road_flags_given(args: argparse.Namespace) -> bool:
+    """Whether any road flag was given."""
+    return any(getattr(args, f.lstrip("-").replace("-", "_"), None) for f in ROAD_FLAGS)
+
+
+def road_flat(args: argparse.Namespace, flat: Mapping[str, Any] | None = None,
+              default_type: str = "paper") -> dict[str, Any]:
+    """``flat`` (a parameter file's keys) with the road flags applied: ``road.type``, ``road.<type>.*``.
+
+    ``--road TYPE`` sets ``road.type``; without it the type is the file's, else ``iso8608`` if
+    ``--road-class`` is given, else ``default_type``.  ``--speed`` and ``--road-param KEY=VALUE`` set
+    keys of that type, ``--road-class`` the ISO 8608 class.  Values are checked by the road registry
+    (:func:`~susp_ros.core.road.road_key_reason`) when the road is built.
+
+    Raises
+    ------
+    ConfigError
+        A malformed ``KEY=VALUE``, or ``--road-class`` with a road type that is not ``iso8608``.
+    """
+    import yaml
+
+    out = dict(flat or {})
+    if not road_flags_given(args):
+        return out
+    kind = getattr(args, "road", None) or out.get("road.type") or (
+        "iso8608" if getattr(args, "road_class", None) else default_type)
+    if getattr(args, "road_class", None) and kind != "iso8608":
+        raise ConfigError(f"--road-class is a key of the iso8608 road; the road type is {kind!r}")
+    out["road.type"] = kind
+    if getattr(args, "road_class", None):
+        out["road.iso8608.road_class"] = args.road_class
+    if getattr(args, "speed", None) is not None:
+        out[f"road.{kind}.speed"] = args.speed
+    for item in getattr(args, "road_param", None) or []:
+        key, sep, val = str(item).partition("=")
+        key = key.strip()
+        if not sep or not key:
+            raise ConfigError(f"--road-param expects KEY=VALUE, got {item!r}")
+        value = yaml.load(val, Loader=yaml_loader())  # noqa: S506 - a SafeLoader subclass; as a file reads it
+        out[key if key.startswith("road.") else f"road.{kind}.{key}"] = val if value is None else value
+    return out
 
 
 def controller_from_args(args: argparse.Namespace) -> tuple[str | None, dict[str, float]]:
@@ -83,30 +124,22 @@ def controller_from_args(args: argparse.Namespace) -> tuple[str | None, dict[str
     return law, given
 
 
-#: node-level parameters that may appear in a shared parameter file; the CLI takes them from its flags
-NODE_KEYS = frozenset({
-    "rate", "duration", "mode", "lockstep", "realtime", "rate_factor", "force_limit", "alpha", "input_timeout",
-    "reset_timeout", "result_timeout", "feedback_period", "clock_period", "qos_depth", "reset_nodes", "lookahead",
-    "check_design", "progress_period", "block", "controller_rate", "chunk",
-})
-
-
 def episode_config_from_flat(flat: dict[str, Any], **kw: Any) -> EpisodeConfig:
     """Build an :class:`EpisodeConfig` from flattened ``vehicle.* road.* lqr.*`` parameters."""
     from .core.evaluate import EpisodeConfig
 
-    known = ("vehicle.", "road.", "lqr.", "design.", "use_sim_time")
+    known = ("vehicle.", "road.", "lqr.", "design.")
+    node_level = node_keys()  # settings of the nodes (plant rate, controller law ...): the CLI flags give them
     for k in flat:
-        if k in NODE_KEYS:
-            continue  # settings of the nodes (plant rate, controller limit ...) given by the CLI flags here
+        if k in node_level:
+            continue
         if not k.startswith(known) and k not in kw:
             raise ConfigError(f"unknown parameter {k!r}; expected vehicle.*, road.*, lqr.* or design.* keys")
     vehicle = vehicle_from_mapping({k: v for k, v in flat.items() if k.startswith("vehicle.")})
     road = road_from_flat(flat, vehicle.a, vehicle.b) if any(k.startswith("road.") for k in flat) else None
-    lqr = {k[4:]: v for k, v in flat.items() if k.startswith("lqr.")}
-    r = lqr.pop("r", 1.0)  # validated by EpisodeConfig (core.rules, the nodes' words)
-    groups = {k[len("log_weight."):]: v for k, v in lqr.items() if k.startswith("log_weight.")}
-    other = sorted(set(lqr) - {"log_weight." + g for g in groups})
+    r = flat.get("lqr.r", 1.0)  # validated by EpisodeConfig (core.rules, the nodes' words)
+    groups = lqr_groups(flat)
+    other = sorted(k[4:] for k in flat if k.startswith("lqr.") and k != "lqr.r" and not k.startswith("lqr.log_weight."))
     if other:
         raise ConfigError(f"unknown parameter 'lqr.{other[0]}'; valid: lqr.r, "
                           + ", ".join("lqr.log_weight." + g for g in WEIGHT_GROUPS))
@@ -114,9 +147,12 @@ def episode_config_from_flat(flat: dict[str, Any], **kw: Any) -> EpisodeConfig:
 
 
 def episode_config_from_args(args: argparse.Namespace) -> EpisodeConfig:
+    """The episode of ``susp eval`` / ``freq``: the parameter files, then the flags (road flags too)."""
     flat: dict[str, Any] = {}
     for f in args.params_file:
         flat.update(load_params_file(f))
+    spectral = getattr(args, "method", "time") == "spectral"
+    flat = road_flat(args, flat, default_type="iso8608" if spectral else "paper")
     law, given = controller_from_args(args)
     mode = args.mode or ("active" if law or "active" in str(getattr(args, "design", "")) else "passive")
     flat.pop("mode", None)

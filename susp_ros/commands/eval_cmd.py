@@ -18,12 +18,10 @@ def register(sub: Any) -> None:
     p.add_argument("--design", default="paper-ga-passive",
                    help="preset name (paper-ga-passive, paper-ga-active, paper-sa-passive, paper-sa-active) "
                         "or a ROS parameter YAML file with design.kp .. design.cr")
-    add_episode_arguments(p)
+    add_episode_arguments(p, "eval")
     p.add_argument("--method", choices=("time", "spectral"), default="time",
                    help="time: simulate the episode (default); spectral: RMS values on an ISO 8608 random road "
                         "from the frequency responses (susp_ros.core.frequency)")
-    from .freq_cmd import add_road_arguments
-    add_road_arguments(p)
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run)
 

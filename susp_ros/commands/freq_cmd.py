@@ -12,7 +12,7 @@ import json
 import sys
 from typing import Any
 
-__all__ = ["register", "add_road_arguments", "spectral_road", "run_spectral_eval", "run_spectral_optimize",
+__all__ = ["register", "spectral_road", "run_spectral_eval", "run_spectral_optimize",
            "format_spectral"]
 
 
@@ -29,7 +29,7 @@ def register(sub: Any) -> None:
     p.add_argument("--fmax", type=float, default=100.0, help="log grid end (Hz), default 100")
     p.add_argument("--points", type=int, default=61, help="log grid points, default 61")
     p.add_argument("--outputs", default=None, help="comma-separated outputs (default: all of FRF_OUTPUTS)")
-    add_episode_arguments(p)
+    add_episode_arguments(p, "freq")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run)
 
@@ -80,36 +80,25 @@ def run(args: argparse.Namespace) -> int:
 
 
 # ------------------------------------------------------------------ spectral evaluation
-def add_road_arguments(p: argparse.ArgumentParser) -> None:
-    """``--road-class`` and ``--speed`` (ISO 8608 road of the spectral method)."""
-    p.add_argument("--road-class", default=None, choices=tuple("ABCDEFGH"),
-                   help="ISO 8608 class of the spectral method (default: the params file's iso8608 road, else C)")
-    p.add_argument("--speed", type=float, default=None,
-                   help="speed (m/s) of the spectral method (default: the params file's, else 20)")
-
-
 def spectral_road(args: argparse.Namespace, cfg: Any) -> Any:
-    """The ISO 8608 road: the params file's (``road.type: iso8608``) with the flags applied, else C at 20 m/s."""
-    from dataclasses import replace
-
+    """The ISO 8608 road: the params file's and the road flags' (``road.type: iso8608``), else C at 20 m/s."""
+    from ..config import road_flags_given, road_flat, road_from_flat
+    from ..core.params import Vehicle
     from ..core.road import ISO8608Road
     from ..errors import ConfigError
 
     files = getattr(args, "params_file", None) or []
-    base = cfg.road if cfg is not None and isinstance(cfg.road, ISO8608Road) and files else None
-    if base is None and files and cfg is not None and any(
-            k.startswith("road.") for f in files for k in _flat(f)):
+    given = road_flags_given(args) or any(k.startswith("road.") for f in files for k in _flat(f))
+    v = cfg.vehicle if cfg is not None else Vehicle()
+    if not given:
+        return ISO8608Road("C", 20.0, a=v.a, b=v.b)
+    # cfg holds the files' road with the flags applied (config.episode_config_from_args); without a cfg
+    # (susp optimize) the flags alone, on the paper's vehicle
+    road = cfg.road if cfg is not None else road_from_flat(road_flat(args, {}, "iso8608"), v.a, v.b)
+    if not isinstance(road, ISO8608Road):
         raise ConfigError(f"the spectral method needs an ISO 8608 road (road.type: iso8608); the parameter "
-                          f"file(s) give {type(cfg.road).__name__}")
-    if base is None:
-        v = cfg.vehicle if cfg is not None else None
-        base = ISO8608Road("C", 20.0, **({} if v is None else {"a": v.a, "b": v.b}))
-    kw: dict[str, Any] = {}
-    if args.road_class:
-        kw["road_class"] = args.road_class
-    if args.speed is not None:
-        kw["speed"] = args.speed
-    return replace(base, **kw) if kw else base
+                          f"file(s) and flags give {type(road).__name__}")
+    return road
 
 
 def _flat(path: str) -> dict[str, Any]:

@@ -17,33 +17,16 @@ def register(sub: Any) -> None:
                        description="Start the evaluator nodes (batch back-end) or the node graph (graph "
                                    "back-end) and the optimizer node as separate processes, show progress, "
                                    "print the best design with its metrics and stop every process.")
-    p.add_argument("--method", choices=("ga", "sa", "sa-scipy", "nsga2"), default="ga")
-    p.add_argument("--mode", choices=("passive", "active"), default="passive")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--budget", type=int, default=None,
-                   help="maximum evaluations (default: the paper's 2000 = 40 x 50; the demo uses its own 800)")
+    from ..parameters import add_flags
+    add_flags(p, "optimize")  # the optimizer node's (--method, --seed, ...) and the road's
     p.add_argument("--bounds", action="append", default=[], metavar="NAME=LO:HI",
                    help="custom bounds of a design variable (kp, cp, kf, cf, kr, cr; N/m, N s/m), "
                         "e.g. kf=80000:95000 (may repeat; default: the paper's Table 2)")
-    p.add_argument("--pop-size", type=int, default=0, help="population or SA chains (0 = method default)")
-    p.add_argument("--backend", choices=("batch", "graph"), default="batch")
     p.add_argument("--evaluators", type=int, default=2,
                    help="evaluator processes to start for the batch back-end; 0 = start none and use the "
                         "evaluator nodes running on the network (--min-evaluators, --evaluator-pattern)")
-    p.add_argument("--min-evaluators", type=int, default=1,
-                   help="with --evaluators 0: wait for this many evaluator nodes before starting")
-    p.add_argument("--evaluator-pattern", default="*evaluator*",
-                   help="with --evaluators 0: fnmatch pattern on the evaluators' fully qualified node names")
-    p.add_argument("--discovery-timeout", type=float, default=60.0,
-                   help="with --evaluators 0: max wait for --min-evaluators (s)")
     p.add_argument("--graphs", type=int, default=1,
                    help="graph back-end: node graphs to start (namespaces /g0, /g1, ...; 1 = one graph in /)")
-    p.add_argument("--with-lqr", action="store_true", help="also optimise the LQR weights (active)")
-    p.add_argument("--controller", default=None, metavar="NAME",
-                   help="control law (lqr, skyhook, groundhook, hybrid, semi_skyhook; implies --mode active); "
-                        "a law other than lqr has its parameters optimised with the six design variables "
-                        "(bounds in docs/core.md)")
-    p.add_argument("--duration", type=float, default=10.0, help="episode duration (s)")
     p.add_argument("--log", default=None, help="trial log to write (JSON lines; default: a temporary file)")
     p.add_argument("--resume", metavar="LOG", default=None, help="continue the run recorded in LOG")
     p.add_argument("--out", default=None, help="also write the summary JSON here")
@@ -51,8 +34,6 @@ def register(sub: Any) -> None:
     p.add_argument("--objective", choices=("time", "spectral"), default="time",
                    help="time: the paper's episode through the nodes (default); spectral: ride comfort on an "
                         "ISO 8608 random road from the frequency responses, in this process (ga, sa, sa-scipy)")
-    from .freq_cmd import add_road_arguments
-    add_road_arguments(p)
     p.set_defaults(func=run)
 
 
@@ -82,11 +63,12 @@ def optimize(  # noqa: C901 - the command's steps in order: every check before a
         duration: float = 10.0,
         log: str | None = None, resume: str | None = None, log_dir: str | Path | None = None,
         progress: Any = None, timeout: float = 3600.0,
-        bounds: dict[str, tuple[float, float]] | None = None) -> dict[str, Any]:
+        bounds: dict[str, tuple[float, float]] | None = None, road: dict[str, Any] | None = None) -> dict[str, Any]:
     """Run one optimisation through the nodes; return the optimizer's JSON summary.
 
     ``budget`` None is the paper's (:data:`~susp_ros.optim.runner.DEFAULT_BUDGET`, 2000);
-    ``bounds`` overrides the Table 2 bounds of some design variables.
+    ``bounds`` overrides the Table 2 bounds of some design variables; ``road`` (``road.type``,
+    ``road.<type>.<key>``) replaces the paper's road on the evaluators (batch) or the road_profile nodes (graph).
     ``evaluators=0`` (batch back-end) starts no evaluator: the optimizer discovers the evaluator nodes
     of this process's ROS domain whose fully qualified name matches ``evaluator_pattern`` and waits for
     ``min_evaluators`` of them.  ``graphs=N`` (graph back-end) starts N graphs in namespaces /g0 ... and
@@ -150,10 +132,11 @@ def optimize(  # noqa: C901 - the command's steps in order: every check before a
     from ..rosenv import pick_domain_id
     domain = None if (rclpy.ok() or discover) else pick_domain_id()
     namespaces = [f"/g{i}" for i in range(graphs)] if backend == "graph" and graphs > 1 else [""]
+    road_files = [_road_file(road, logs / "road.yaml")] if road and backend == "graph" else []
     g = Graph(log_dir=logs / namespaces[0].strip("/") if namespaces[0] else logs, nodes=nodes, domain_id=domain,
-              namespace=namespaces[0])
-    more = [Graph(log_dir=logs / ns.strip("/"), nodes=nodes, domain_id=int(g.env["ROS_DOMAIN_ID"]), namespace=ns)
-            for ns in namespaces[1:]]
+              namespace=namespaces[0], params_files=road_files)
+    more = [Graph(log_dir=logs / ns.strip("/"), nodes=nodes, domain_id=int(g.env["ROS_DOMAIN_ID"]), namespace=ns,
+                  params_files=road_files) for ns in namespaces[1:]]
     opt = None
     try:
         g.start() if nodes else _start_client(g)
@@ -162,7 +145,8 @@ def optimize(  # noqa: C901 - the command's steps in order: every check before a
         extra = []
         if backend == "batch":
             for n in names:
-                g.procs[n] = NodeProcess("evaluator", g._args(["-r", f"__node:={n}", "-p", f"duration:={duration}"]),
+                g.procs[n] = NodeProcess("evaluator", g._args(["-r", f"__node:={n}", "-p", f"duration:={duration}",
+                                                               *_road_overrides(road)]),
                                          g.env, logs / f"{n}.log")
         if not (resume or log):
             stamp = time.strftime("%Y%m%d-%H%M%S")
@@ -215,6 +199,34 @@ def optimize(  # noqa: C901 - the command's steps in order: every check before a
         tmp.cleanup()
 
 
+def _road_overrides(road: dict[str, Any] | None) -> list[str]:
+    """``-p road.<...>:=value`` arguments (strings JSON-quoted, read back as strings by rcl's YAML)."""
+    out: list[str] = []
+    for k, v in (road or {}).items():
+        out += ["-p", f"{k}:={json.dumps(v) if isinstance(v, str) else repr(v)}"]
+    return out
+
+
+def _road_file(road: dict[str, Any], path: Path) -> Path:
+    """A parameter file giving ``road`` to the road_profile node of every graph (``/**/road_profile``)."""
+    import yaml
+
+    path.write_text(yaml.safe_dump({"/**/road_profile": {"ros__parameters": dict(road)}}, sort_keys=False))
+    return path
+
+
+def _road_from_args(args: argparse.Namespace) -> dict[str, Any] | None:
+    """The road flags as ``road.*`` parameters (None without any), checked on the paper's vehicle."""
+    from ..config import road_flags_given, road_flat, road_from_flat
+    from ..core.params import Vehicle
+
+    if not road_flags_given(args):
+        return None
+    flat = road_flat(args, {})
+    road_from_flat(flat, Vehicle().a, Vehicle().b)  # a bad key or value fails here, before any process starts
+    return flat
+
+
 def _start_client(g: Any) -> None:
     import os
 
@@ -236,7 +248,7 @@ def run(args: argparse.Namespace) -> int:
                  discovery_timeout=args.discovery_timeout, graphs=args.graphs,
                  pop_size=args.pop_size, with_lqr=args.with_lqr, controller=args.controller or "lqr",
                  duration=args.duration, log=args.log, resume=args.resume, progress=bar,
-                 bounds=parse_bounds(args.bounds))
+                 bounds=parse_bounds(args.bounds), road=_road_from_args(args))
     bar.close()
     best = dict(s["best"])
     best["optimization"] = {k: s[k] for k in ("method", "seed", "budget", "pop_size", "n_evals", "n_new",

@@ -19,11 +19,8 @@ def register(sub: Any) -> None:
                                    "plant's /run_episode action, print the result and stop every process. "
                                    "While it runs, other terminals can subscribe to every topic.")
     p.add_argument("--design", default="paper-ga-passive", help="preset name or YAML file with design.*")
-    p.add_argument("--mode", choices=("passive", "active"), default=None,
-                   help="default: from the design name, else passive")
-    p.add_argument("--duration", type=float, default=10.0, help="episode duration (s)")
-    p.add_argument("--realtime", action="store_true", help="pace the clock against wall time")
-    p.add_argument("--rate-factor", type=float, default=1.0, help="sim s per wall s with --realtime")
+    from ..parameters import add_flags
+    add_flags(p, "sim")  # --mode, --duration, --realtime, --rate-factor, the law's and the road's
     p.add_argument("--params-file", action="append", default=[], metavar="YAML",
                    help="extra ROS parameter files for the nodes (may repeat)")
     p.add_argument("--record", metavar="DIR", default=None, help="also record the episode as an MCAP bag in DIR")
@@ -32,8 +29,6 @@ def register(sub: Any) -> None:
     p.add_argument("--namespace", default="", help="ROS namespace of the graph (e.g. /g0: /g0/plant, "
                                                    "/g0/run_episode, clock /g0/clock)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
-    from ..config import add_controller_arguments
-    add_controller_arguments(p)
     p.add_argument("--controller-node", default=None, metavar="CMD",
                    help="command line of your own controller node, started in place of the controller "
                         "(docs/controller_contract.md), e.g. \"python examples/pd_controller/pd_controller.py\"")
@@ -53,6 +48,9 @@ def run(args: argparse.Namespace) -> int:
     controller = None
     extra: dict[str, dict[str, Any]] = {"plant": {"realtime": bool(args.realtime),
                                                   "rate_factor": float(args.rate_factor)}}
+    road = _road_params(args)
+    if road:
+        extra["road_profile"] = road
     if mode == "active" and not args.controller_node:
         name = law or "lqr"
         params = law_params(name, given)
@@ -88,6 +86,22 @@ def run(args: argparse.Namespace) -> int:
         print(format_table(r))
         print(f"  wall time {wall:.1f} s")
     return 0 if r.get("error") is None else 1
+
+
+def _road_params(args: argparse.Namespace) -> dict[str, Any]:
+    """The road_profile's ``road.*`` parameters the road flags set over the parameter files (checked here)."""
+    from ..config import road_flags_given, road_flat, road_from_flat
+    from ..core.params import load_params_file, vehicle_from_mapping
+
+    if not road_flags_given(args):
+        return {}
+    files: dict[str, Any] = {}
+    for f in args.params_file:
+        files.update(load_params_file(f))
+    flat = road_flat(args, {k: v for k, v in files.items() if k.startswith("road.")})
+    vehicle = vehicle_from_mapping({k: v for k, v in files.items() if k.startswith("vehicle.")})
+    road_from_flat(flat, vehicle.a, vehicle.b)  # a bad key or value fails here, before any process starts
+    return flat
 
 
 def _progress(quiet: bool) -> Any:

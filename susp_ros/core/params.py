@@ -31,6 +31,7 @@ __all__ = [
     "out_of_bounds",
     "design_reasons",
     "load_params_file",
+    "read_params_sections",
     "load_design",
     "bounds_warning",
     "yaml_loader",
@@ -313,11 +314,12 @@ def yaml_loader() -> Any:
     return Loader
 
 
-def load_params_file(path: str | Path) -> dict[str, Any]:
-    """Read a ROS 2 ``--params-file`` YAML and flatten its ``ros__parameters``.
+def read_params_sections(path: str | Path) -> dict[str, dict[str, Any]]:
+    """Read a ROS 2 ``--params-file`` YAML: per node section, its flattened ``ros__parameters``.
 
-    Every node section (including ``/**``) is merged in file order; nested
-    mappings become dotted keys (``vehicle.mp``), exactly as rclpy declares them.
+    The one reader of parameter files (the CLI, the nodes' start-up check, the bag tools).  Nested
+    mappings become dotted keys (``vehicle.mp``), exactly as rclpy declares them; numbers are read as
+    rcl reads them (:func:`yaml_loader`).
 
     Raises
     ------
@@ -337,27 +339,42 @@ def load_params_file(path: str | Path) -> dict[str, Any]:
         raise ConfigError(f"parameter file {str(p)!r} is not valid YAML: {exc}") from None
     if not isinstance(data, dict):
         raise ConfigError(f"parameter file {str(p)!r}: expected a mapping of node names to 'ros__parameters'")
-    out: dict[str, Any] = {}
 
-    def flatten(prefix: str, m: Mapping[str, Any]) -> None:
+    def flatten(out: dict[str, Any], prefix: str, m: Mapping[str, Any]) -> dict[str, Any]:
         for k, v in m.items():
             key = f"{prefix}{k}"
             if isinstance(v, Mapping):
-                flatten(key + ".", v)
+                flatten(out, key + ".", v)
             else:
                 out[key] = v
+        return out
 
-    found = False
+    sections: dict[str, dict[str, Any]] = {}
     for node, section in data.items():
         if not isinstance(section, Mapping) or "ros__parameters" not in section:
             raise ConfigError(f"parameter file {str(p)!r}: section {node!r} has no 'ros__parameters' key")
         params = section["ros__parameters"]
         if not isinstance(params, Mapping):
             raise ConfigError(f"parameter file {str(p)!r}: {node!r}.ros__parameters must be a mapping")
-        flatten("", params)
-        found = True
-    if not found:
+        sections.setdefault(str(node), {}).update(flatten({}, "", params))
+    if not sections:
         raise ConfigError(f"parameter file {str(p)!r} defines no parameters")
+    return sections
+
+
+def load_params_file(path: str | Path) -> dict[str, Any]:
+    """Read a ROS 2 ``--params-file`` YAML and flatten its ``ros__parameters``.
+
+    Every node section (including ``/**``) is merged in file order (:func:`read_params_sections`).
+
+    Raises
+    ------
+    ConfigError
+        If the file is missing, is not YAML, or has no ``ros__parameters``.
+    """
+    out: dict[str, Any] = {}
+    for flat in read_params_sections(path).values():
+        out.update(flat)
     return out
 
 

@@ -34,31 +34,22 @@ from susp_interfaces.msg import ActuatorCommand, VehicleState
 from susp_interfaces.srv import ResetEpisode
 
 from ..core import lqr as lqr_mod
-from ..core.control import LAW_PARAMS, LAWS, clip_forces, force_limit, make_law
+from ..core.control import LAW_PARAMS, clip_forces, force_limit, make_law
 from ..core.model import build_model
 from ..dds import flush, wait_matched
 from ..errors import SuspError
+from ..parameters import law_values, lqr_groups
 from ..topics import TOPIC_COMMAND, TOPIC_STATE, reset_service_name
 from .base import SuspNode
 from .convert import design_from_msg, vehicle_from_msg
 from .lane import Lane
-from .params import FLUSH_SPEC, ParamSpec, qos_depth_spec
+from .params import ParamSpec, node_specs
 from .runner import run_node
-from .schemas import LQR_SPECS
 
 NODE = "controller"
+SPECS: list[ParamSpec] = node_specs("controller")
 #: ``law`` and every law's parameters, with unit and range (core.control.LAW_PARAMS)
-LAW_SPECS: list[ParamSpec] = [ParamSpec("law", "lqr", "control law of active episodes", choices=LAWS)] + [
-    ParamSpec(f"{law}.{q.name}", float(q.default), f"{law}: {q.description} [{q.unit}]", q.lo, q.hi)
-    for law, qs in LAW_PARAMS.items() for q in qs
-]
-SPECS: list[ParamSpec] = LQR_SPECS + LAW_SPECS + [
-    ParamSpec("rate", 1000.0, "rate at which the force is recomputed [Hz]; must divide the plant rate", 1.0,
-              100000.0, positive=True),
-    ParamSpec("force_limit", 0.0, "actuator force limit per corner [N]; 0 = unlimited", 0.0, 1e7),
-    qos_depth_spec("the lockstep topics"),
-    FLUSH_SPEC,
-]
+LAW_SPECS: list[ParamSpec] = [s for s in SPECS if s.name == "law" or s.name.split(".")[0] in set(LAW_PARAMS) - {"lqr"}]
 
 
 class ControllerNode(SuspNode):
@@ -118,10 +109,10 @@ class ControllerNode(SuspNode):
     def _build_law(p: dict[str, Any], design: Any, vehicle: Any) -> Any:
         """The core law of this episode for the plant's design and vehicle (raises SuspError)."""
         name = str(p["law"])
-        params = {q.name: float(p[f"{name}.{q.name}"]) for q in LAW_PARAMS[name]}
+        params = law_values(p, name)
         if name == "lqr":
             model = build_model(vehicle, [design])
-            groups = {k[len("lqr.log_weight."):]: v for k, v in p.items() if k.startswith("lqr.log_weight.")}
+            groups = lqr_groups(p)
             K = lqr_mod.lqr_gain(model.A[0], model.G, lqr_mod.log_weights(groups), float(p["lqr.r"]))
             return make_law("lqr", vehicle, 1, lqr_gain=K[None])
         law = make_law(name, vehicle, 1, params)

@@ -19,22 +19,14 @@ from ..config import road_from_flat
 from ..core.evaluate import EpisodeConfig, evaluate
 from ..core.params import DESIGN_NAMES
 from ..errors import SuspError
+from ..parameters import lqr_groups
 from .base import SuspNode
 from .convert import result_to_msg
-from .params import ParamSpec, core_spec
+from .params import ParamSpec, node_specs
 from .runner import run_node
-from .schemas import LQR_SPECS, ROAD_SPECS, VEHICLE_SPECS
 
 NODE = "evaluator"
-SPECS: list[ParamSpec] = VEHICLE_SPECS + LQR_SPECS + ROAD_SPECS + [
-    core_spec("duration", 10.0, "episode duration [s]"),
-    core_spec("rate", 1000.0, "plant rate [Hz]"),
-    ParamSpec("controller_rate", 1000.0, "LQR update rate [Hz]; must divide the plant rate", 1.0, 100000.0,
-              positive=True),
-    ParamSpec("force_limit", 0.0, "actuator force limit [N]; 0 = unlimited", 0.0, 1e7),
-    ParamSpec("alpha", 10000.0, "penalty factor alpha of eq. 17", 0.0, 1e9),
-    ParamSpec("chunk", 128, "designs simulated together (memory vs speed) [-]", 1, 100000),
-]
+SPECS: list[ParamSpec] = node_specs("evaluator")
 
 
 class EvaluatorNode(SuspNode):
@@ -52,7 +44,7 @@ class EvaluatorNode(SuspNode):
         p = self.snapshot()
         vehicle = self.vehicle()
         lim = float(p["force_limit"])
-        groups = {k[len("lqr.log_weight."):]: v for k, v in p.items() if k.startswith("lqr.log_weight.")}
+        groups = lqr_groups(p)
         from ..core.lqr import log_weights
         return EpisodeConfig(vehicle=vehicle, road=road_from_flat(p, vehicle.a, vehicle.b),
                              duration=float(p["duration"]), fs=float(p["rate"]), mode=mode,

@@ -29,18 +29,12 @@ from ..topics import TOPIC_PROGRESS, TOPIC_RESULT, TOPIC_STATE, reset_service_na
 from .base import SuspNode
 from .convert import design_from_msg, result_to_msg, stamp, vehicle_from_msg
 from .lane import Lane
-from .params import FLUSH_SPEC, ParamSpec, qos_depth_spec
+from .params import ParamSpec, node_specs
 from .qos import result_qos, small_qos
 from .runner import run_node
 
 NODE = "iso_metrics"
-SPECS: list[ParamSpec] = [
-    ParamSpec("alpha", 10000.0, "penalty factor alpha of eq. 17 [m/s^2 per unit of g]", 0.0, 1e9),
-    ParamSpec("progress_period", 0.1, "sim time between progress messages [s]", 0.001, 100.0, positive=True),
-    ParamSpec("block", 100, "samples accumulated per core update [-]", 1, 100000),
-    qos_depth_spec("/vehicle_state"),
-    FLUSH_SPEC,
-]
+SPECS: list[ParamSpec] = node_specs("iso_metrics")
 
 
 class IsoMetricsNode(SuspNode):

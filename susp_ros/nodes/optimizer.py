@@ -54,60 +54,22 @@ from susp_interfaces.action import EvaluateDesigns, RunEpisode
 from susp_interfaces.msg import Design as DesignMsg
 from susp_interfaces.msg import EpisodeResult, OptimizerProgress
 
-from ..core.control import LAWS, plant_designs
-from ..core.params import DESIGN_BOUNDS, DESIGN_NAMES
+from ..core.control import plant_designs
+from ..core.params import DESIGN_NAMES
 from ..dds import wait_matched, wait_subscribers
 from ..errors import ConfigError, SuspError
 from ..optim import EvaluationError, ProgressInfo, SearchSpace, TrialLog, run
-from ..optim.runner import METHODS
 from ..rosenv import normalize_namespace
 from ..topics import EPISODE_ACTION, TOPIC_OPT_BEST, TOPIC_OPT_PROGRESS
 from .base import SuspNode
 from .convert import result_from_msg, result_to_msg
-from .params import ParamSpec
+from .params import ParamSpec, node_specs
 from .qos import progress_qos, result_qos
 from .runner import run_node
 
 NODE = "optimizer"
 ACCEPT_TIMEOUT = 3.0  # s: a goal not accepted by then is sent again
-SPECS: list[ParamSpec] = [
-    ParamSpec("method", "ga", "search method", choices=METHODS),
-    ParamSpec("mode", "passive", "suspension evaluated: passive or active (LQR)", choices=("passive", "active")),
-    ParamSpec("seed", 0, "random seed; the same seed gives the same result [-]", 0, 2**31 - 1),
-    ParamSpec("budget", 2000, "maximum number of evaluations; default the paper's 40 x 50 [-]", 1, 10**9),
-    ParamSpec("pop_size", 0, "population (GA, NSGA-II) or chains (SA); 0 = the method's default [-]", 0, 100000),
-    ParamSpec("backend", "batch", "evaluation back-end", choices=("batch", "graph")),
-    ParamSpec("evaluators", ["evaluator"], "evaluator node names served at /<name>/evaluate (batch back-end)"),
-    ParamSpec("graphs", ["/"], "namespaces of the node graphs of the graph back-end, e.g. [/g0, /g1] "
-              "(/ = the root namespace); candidates are spread over them"),
-    ParamSpec("evaluator_pattern", "", "discover evaluators: fnmatch pattern on the fully qualified node name of "
-              "nodes serving <node>/evaluate, e.g. *evaluator*; empty = use the evaluators list"),
-    ParamSpec("min_evaluators", 1, "with evaluator_pattern: wait for this many evaluators before the run [-]",
-              1, 100000),
-    ParamSpec("discovery_timeout", 60.0, "with evaluator_pattern: max wait for min_evaluators [s]", 0.1, 86400.0,
-              positive=True),
-    ParamSpec("with_lqr", False, "also optimise the LQR log10 weights (active mode)"),
-    ParamSpec("controller", "lqr", "control law of the active mode; a law other than lqr has its parameters "
-              "optimised with the design (bounds: core.control.OPT_BOUNDS)", choices=LAWS),
-    ParamSpec("trial_log", "", "JSON-lines trial log; empty = none"),
-    ParamSpec("resume", False, "continue the run recorded in trial_log"),
-    ParamSpec("result_file", "", "where the JSON summary is written; empty = none"),
-    ParamSpec("episode_duration", 10.0, "episode duration for the graph back-end [s]", 0.001, 3600.0,
-              positive=True),
-    ParamSpec("eval_timeout", 60.0, "max wall time for one batch or graph episode [s]", 0.1, 86400.0,
-              positive=True),
-    ParamSpec("retries", 2, "extra attempts of a failed batch [-]", 0, 100),
-    ParamSpec("backend_timeout", 30.0, "at start-up, max wall time to wait for the back-end (batch: every "
-              "evaluator's /<name>/evaluate action; graph: the plant's /run_episode action and the parameter "
-              "services of the nodes it sets); then the node exits with code 1 naming what is missing [s]",
-              0.1, 86400.0, positive=True),
-    ParamSpec("exit_when_done", True, "shut the node down after the run"),
-    ParamSpec("progress_subscribers", 0, "wait (max 10 s) for this many /optimizer/progress subscribers [-]",
-              0, 1000),
-] + [ParamSpec(f"bounds.{n}.{end}", float(DESIGN_BOUNDS[n][k]),
-               f"{end} bound of design variable {n} searched (default: the paper's Table 2) "
-               f"[{'N/m' if n.startswith('k') else 'N s/m'}]", 0.0, 1e10, positive=True, read_only=True)
-     for n in DESIGN_NAMES for k, end in enumerate(("lower", "upper"))]
+SPECS: list[ParamSpec] = node_specs("optimizer")
 
 
 def _wait(fut: Any, timeout: float) -> bool:

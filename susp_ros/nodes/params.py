@@ -1,6 +1,7 @@
-"""Parameter schemas of the nodes (:class:`ParamSpec`) and the check of ``--params-file`` / ``-p`` at start-up.
+"""The nodes' parameter schemas (:class:`ParamSpec`) and the check of ``--params-file`` / ``-p`` at start-up.
 
-Each node declares its parameters from :class:`ParamSpec` lists with a
+Each node declares its parameters from the one parameter table
+(:mod:`susp_ros.parameters`, ``SPECS = node_specs("plant")``) with a
 ``ParameterDescriptor`` (description with unit, ``FloatingPointRange`` /
 ``IntegerRange``, read-only flag).  An on-set callback
 (:class:`~susp_ros.nodes.base.SuspNode`) rejects NaN, inf, non-positive and
@@ -10,74 +11,37 @@ the core's one validator (:mod:`susp_ros.core.rules`): the same words as
 """
 from __future__ import annotations
 
-import re
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import Any
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType
 
-from ..core.params import load_params_file, yaml_loader
-from ..core.rules import LOG_WEIGHT_RULE, RULES, Rule
-from ..core.rules import reason as core_reason
+from ..core.params import read_params_sections
+from ..core.rules import RULES
 from ..errors import ConfigError
+from ..parameters import ParamSpec as Row
+from ..parameters import extra_specs
+from ..parameters import node_specs as table_node_specs
+from ..parameters import spec as table_spec
 
-__all__ = ["ParamSpec", "core_spec", "qos_depth_spec", "FLUSH_SPEC", "check_params_files"]
+__all__ = ["ParamSpec", "node_specs", "start_up_specs", "core_spec", "qos_depth_spec", "FLUSH_SPEC",
+           "check_params_files"]
 
 _PARAM_TYPES = {bool: ParameterType.PARAMETER_BOOL, int: ParameterType.PARAMETER_INTEGER,
                 float: ParameterType.PARAMETER_DOUBLE, str: ParameterType.PARAMETER_STRING}
 
-#: parameter families whose every member is validated by the core (the same words as ``susp eval``)
-_CORE_PREFIXES = ("vehicle.", "design.", "lqr.", "road.")
-
 
 @dataclass(frozen=True)
-class ParamSpec:
-    """Schema of one ROS parameter.
-
-    Attributes
-    ----------
-    name : dotted parameter name
-    default : default value (its Python type sets the parameter type)
-    description : text, with the unit in brackets
-    lo, hi : inclusive range for numbers (None = unbounded)
-    positive : reject values <= 0
-    read_only : cannot be changed after start-up
-    choices : allowed values for strings
-    core : validated by the core's rule of the same name (:func:`susp_ros.core.rules.reason`);
-        always so for ``vehicle.*``, ``design.*``, ``lqr.*`` and ``road.*``
-    """
-
-    name: str
-    default: Any
-    description: str
-    lo: float | None = None
-    hi: float | None = None
-    positive: bool = False
-    read_only: bool = False
-    choices: tuple[str, ...] | None = None
-    core: bool = False
-
-    @property
-    def by_core(self) -> bool:
-        """Checked by the core's rule of this name (:func:`susp_ros.core.rules.reason`)."""
-        return self.core or self.name.startswith(_CORE_PREFIXES)
-
-    def rule(self) -> Rule:
-        """This number parameter's range as a core :class:`~susp_ros.core.rules.Rule` (the one validator)."""
-        lo, lo_open = self.lo, False
-        if self.positive and (lo is None or lo <= 0):
-            lo, lo_open = 0.0, True
-        units = re.findall(r"\[([^\]]*)\]", self.description)
-        return Rule(lo, self.hi, lo_open=lo_open, unit=units[-1] if units else "",
-                    integer=isinstance(self.default, int))
+class ParamSpec(Row):
+    """A row of the parameter table (:class:`susp_ros.parameters.ParamSpec`) with its ROS descriptor."""
 
     def descriptor(self) -> ParameterDescriptor:
         d = ParameterDescriptor(name=self.name, description=self.description, read_only=self.read_only)
         if self.by_core:
             # no descriptor range: rclpy would refuse with its own words before :meth:`check` runs,
             # and the core's words are the ones susp eval uses; the range is stated instead
-            rule = RULES.get(self.name) or (LOG_WEIGHT_RULE if self.name.startswith("lqr.log_weight.") else None)
+            rule = self.core_rule()
             d.type = _PARAM_TYPES.get(type(self.default), ParameterType.PARAMETER_NOT_SET)
             d.additional_constraints = (f"{rule.describe()} (susp_ros.core.rules)" if rule is not None
                                         else "checked by susp_ros.core.rules")
@@ -101,22 +65,22 @@ class ParamSpec:
             d.type = ParameterType.PARAMETER_STRING_ARRAY
         return d
 
-    def check(self, value: Any) -> str | None:
-        """Reason why ``value`` is not acceptable, or None.
 
-        A parameter with a rule in the core (:data:`susp_ros.core.rules.RULES`, ``lqr.*``, ``road.*``)
-        is answered by that rule, a number by :meth:`rule`: the core's one validator, with the words
-        ``susp eval`` uses.
-        """
-        if isinstance(self.default, bool):
-            return None if isinstance(value, bool) else f"{self.name} = {value!r} must be a bool"
-        if self.by_core:
-            return core_reason(self.name, value)
-        if isinstance(self.default, int | float):
-            return self.rule().reason(self.name, value)
-        if isinstance(self.default, str) and self.choices and value not in self.choices:
-            return f"{self.name} = {value!r} must be one of {', '.join(self.choices)}"
-        return None
+def _node_spec(row: Row) -> ParamSpec:
+    return ParamSpec(**{f.name: getattr(row, f.name) for f in fields(row)})
+
+
+def node_specs(node: str) -> list[ParamSpec]:
+    """The parameters ``node`` declares, from the one table (:func:`susp_ros.parameters.node_specs`)."""
+    return [_node_spec(r) for r in table_node_specs(node)]
+
+
+def start_up_specs(node: str, specs: Iterable[ParamSpec]) -> list[ParamSpec]:
+    """``specs`` plus what rclpy (``use_sim_time``, ``start_type_description_service``) or the node's own
+    code declares for ``node``: every name a parameter dump of the node holds."""
+    own = list(specs)
+    names = {s.name for s in own}
+    return own + [_node_spec(r) for r in extra_specs(node) if r.name not in names]
 
 
 def core_spec(name: str, default: Any, description: str, **kw: Any) -> ParamSpec:
@@ -132,9 +96,7 @@ def qos_depth_spec(topics: str) -> ParamSpec:
 
 
 #: the parameter of every episode node that bounds its end-of-episode flush (:func:`susp_ros.dds.flush`)
-FLUSH_SPEC = ParamSpec(
-    "flush_timeout", 1.0, "at an episode's end, max wall time to wait until every matched reliable reader "
-    "(recorder, topic echo) acknowledged this node's messages; 0 = do not wait [s]", 0.0, 60.0)
+FLUSH_SPEC = _node_spec(table_spec("plant", "flush_timeout"))
 
 
 def _params_files(argv: Sequence[str]) -> list[str]:
@@ -159,6 +121,16 @@ def _ros_args_scopes(argv: Sequence[str]) -> list[str]:
     return out
 
 
+def _node_names(argv: Sequence[str], node_name: str) -> set[str]:
+    """``node_name`` and the name a ``-r __node:=other`` rename gives it."""
+    ros = _ros_args_scopes(argv)
+    names = {node_name}
+    for i, a in enumerate(ros[:-1]):
+        if a in ("-r", "--remap") and ros[i + 1].startswith(("__node:=", "__name:=")):
+            names.add(ros[i + 1].split(":=", 1)[1])
+    return names
+
+
 def _param_overrides(argv: Sequence[str], node_name: str) -> list[tuple[str, str]]:
     """``(name, value text)`` of every ``-p`` / ``--param`` override that applies to ``node_name``.
 
@@ -171,10 +143,7 @@ def _param_overrides(argv: Sequence[str], node_name: str) -> list[tuple[str, str
         For a ``-p`` without ``name:=value``.
     """
     ros = _ros_args_scopes(argv)
-    names = {node_name}
-    for i, a in enumerate(ros[:-1]):
-        if a in ("-r", "--remap") and ros[i + 1].startswith(("__node:=", "__name:=")):
-            names.add(ros[i + 1].split(":=", 1)[1])
+    names = _node_names(argv, node_name)
     out = []
     for i, a in enumerate(ros):
         if a not in ("-p", "--param"):
@@ -211,11 +180,12 @@ def _check_override(key: str, text: str, spec: ParamSpec) -> None:
 def check_params_files(argv: Sequence[str], specs: Iterable[ParamSpec], node_name: str) -> None:
     """Validate ``--params-file`` and ``-p`` arguments before rclpy reads them.
 
-    Sections for this node (``node_name``, ``/node_name`` or ``/**/node_name``, the node in any
-    namespace, as the installed files write it) may only hold this node's parameters; shared
-    ``/**`` sections may hold others'.  A
-    ``-p name:=value`` override (its value read as YAML, as rcl does) must
-    name a parameter of this node and satisfy its schema.
+    Sections for this node (``node_name``, ``/node_name``, ``/ns/node_name`` or ``/**/node_name``, as
+    the installed files and ``ros2 param dump`` write it) may only hold this node's parameters
+    (``specs``), or those rclpy declares for every node (``use_sim_time``,
+    ``start_type_description_service``: :func:`start_up_specs`); shared ``/**`` sections may hold
+    others'.  A ``-p name:=value`` override (its value read as YAML, as rcl does) must name a
+    parameter of this node and satisfy its schema.
 
     Raises
     ------
@@ -223,40 +193,23 @@ def check_params_files(argv: Sequence[str], specs: Iterable[ParamSpec], node_nam
         Naming the file and, for an unknown key of this node or a bad value,
         the key; or naming the ``-p`` parameter and the reason.
     """
-    import yaml
-
-    by_name = {s.name: s for s in specs}
+    by_name = {s.name: s for s in start_up_specs(node_name, specs)}
+    names = _node_names(argv, node_name)
     for key, text in _param_overrides(argv, node_name):
         spec = by_name.get(key)
         if spec is None:
-            if key != "use_sim_time":
-                raise ConfigError(f"-p {key}:={text}: node {node_name!r} has no parameter {key!r}")
-            continue
+            raise ConfigError(f"-p {key}:={text}: node {node_name!r} has no parameter {key!r}")
         _check_override(key, text, spec)
     for f in _params_files(argv):
-        load_params_file(f)  # raises ConfigError naming the file
-        with open(f) as fh:
-            data = yaml.load(fh, Loader=yaml_loader())  # noqa: S506 - SafeLoader reading 1e5 as rcl does
-        for section, body in data.items():
-            own = section in (node_name, "/" + node_name, "/**/" + node_name)
+        for section, flat in read_params_sections(f).items():  # raises ConfigError naming the file
+            own = section.lstrip("/").rsplit("/", 1)[-1] in names and section not in ("/**", "**")
             if not own and section not in ("/**", "**"):
                 continue
-            flat = _flatten(body["ros__parameters"])
             for k, v in flat.items():
                 spec = by_name.get(k)
                 if spec is None:
-                    if own and k != "use_sim_time":
+                    if own:
                         raise ConfigError(f"parameter file {f!r}: unknown key {k!r} for node {node_name!r}")
                     continue
                 if (reason := spec.check(v)):
                     raise ConfigError(f"parameter file {f!r}: key {k!r}: {reason}")
-
-
-def _flatten(m: Any, prefix: str = "") -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    for k, v in (m or {}).items():
-        if isinstance(v, dict):
-            out.update(_flatten(v, f"{prefix}{k}."))
-        else:
-            out[f"{prefix}{k}"] = v
-    return out

@@ -55,37 +55,14 @@ from ..topics import (
 from .base import SuspNode
 from .convert import design_to_msg, failed_result, fill_state, stamp, vehicle_to_msg
 from .lane import Lane
-from .params import FLUSH_SPEC, ParamSpec, core_spec
+from .params import ParamSpec, node_specs
 from .qos import clock_qos, lockstep_qos, result_qos
 from .runner import run_node
-from .schemas import DESIGN_SPECS, VEHICLE_SPECS
 
 NODE = "plant"
 _ACC = [OUT["seat_acc"], OUT["body_acc"]]
 _JERK = [OUT["seat_jerk"], OUT["body_jerk"]]
-SPECS: list[ParamSpec] = VEHICLE_SPECS + DESIGN_SPECS + [
-    ParamSpec("rate", 1000.0, "plant integration rate 1/dt [Hz]", 10.0, 100000.0, positive=True, read_only=True),
-    core_spec("duration", 10.0, "default episode duration when a goal gives 0 [s]"),
-    ParamSpec("mode", "passive", "passive (no actuator) or active (LQR commands from the controller node)",
-              choices=("passive", "active")),
-    ParamSpec("lockstep", True, "advance a step only when its inputs arrived (deterministic)", read_only=True),
-    ParamSpec("realtime", False, "pace the clock against wall time (watch a run live)"),
-    ParamSpec("rate_factor", 1.0, "sim seconds per wall second in realtime mode [-]", 0.01, 100.0, positive=True),
-    ParamSpec("input_timeout", 5.0, "max wall time to wait for a road sample or command [s]", 0.05, 600.0,
-              positive=True),
-    ParamSpec("reset_timeout", 10.0, "max wall time for the other nodes to answer a reset [s]", 0.1, 600.0,
-              positive=True),
-    ParamSpec("result_timeout", 20.0, "max wall time for iso_metrics to publish the result [s]", 0.1, 600.0,
-              positive=True),
-    ParamSpec("clock_period", 0.01, "sim time between /clock messages [s]; the step dt gives one per step",
-              1e-6, 10.0, positive=True),
-    ParamSpec("feedback_period", 0.1, "sim time between action feedback messages [s]", 0.001, 100.0,
-              positive=True),
-    ParamSpec("qos_depth", 10000, "history depth of the lockstep topics [-]", 10, 1000000, read_only=True),
-    ParamSpec("reset_nodes", ["road_profile", "controller", "iso_metrics"],
-              "nodes reset at each episode start (their /<name>/reset_episode services)", read_only=True),
-    FLUSH_SPEC,
-]
+SPECS: list[ParamSpec] = node_specs("plant")
 
 
 @dataclass

@@ -38,31 +38,16 @@ from rclpy.utilities import remove_ros_args
 from ..bag.player import Player, PlayOptions, PlayReport
 from ..errors import ConfigError
 from .base import SuspNode
-from .params import ParamSpec
+from .params import ParamSpec, node_specs, start_up_specs
 from .runner import run_node
 
 __all__ = ["PlayerNode", "main", "run_player", "SPECS"]
 
 NODE_NAME = "player"
 
+SPECS: list[ParamSpec] = node_specs("player")
 #: the ``topics`` parameter as the start-up check sees it (declared in PlayerNode: no default value)
-TOPICS_SPEC = ParamSpec("topics", [""], "only these topics (default: every topic of the bag) [-]", read_only=True)
-SPECS: list[ParamSpec] = [
-    ParamSpec("bag", "", "bag file (.mcap) or rosbag2 bag directory to play [path]", read_only=True),
-    ParamSpec("rate", 1.0, "playback speed factor [-]", 1e-3, 1e3, positive=True, read_only=True),
-    ParamSpec("loop", False, "play again from the start at the end [-]", read_only=True),
-    ParamSpec("start_offset", 0.0, "bag time skipped at the start [s]", 0.0, 1e9, read_only=True),
-    ParamSpec("clock", 0.0, "publish /clock with the bag time at this rate, 0 = off [Hz]", 0.0, 1e4,
-              read_only=True),
-    ParamSpec("delay", 0.0, "wait before playing [s]", 0.0, 3600.0, read_only=True),
-    ParamSpec("wait_for_subscribers", 0, "subscribers every topic needs before playing starts [-]", 0, 1000,
-              read_only=True),
-    ParamSpec("wait_timeout", 10.0, "longest wait for those subscribers [s]", 0.0, 3600.0, read_only=True),
-    ParamSpec("match_timeout", 2.0, "before the first message, longest wait until every subscriber shown in the "
-              "ROS graph has matched this player's publishers (0 = do not wait) [s]", 0.0, 3600.0, read_only=True),
-    ParamSpec("ack_timeout", 5.0, "after the last message, longest wait for reliable subscribers to acknowledge "
-              "everything (0 = exit at once) [s]", 0.0, 3600.0, read_only=True),
-]
+TOPICS_SPEC = next(s for s in start_up_specs(NODE_NAME, SPECS) if s.name == "topics")
 
 
 class PlayerNode(SuspNode):

@@ -59,12 +59,11 @@ from ..bag.definitions import normalize_type_name, type_hash
 from ..bag.episodes import ChannelSpec, EpisodeBags, SingleBag
 from ..bag.trial import trial_from_result
 from ..bag.typesupport import StampReader, StepReader, import_message_type, qos_to_yaml, stamp_reader, step_reader
-from ..bag.writer import COMPRESSIONS, DEFAULT_CHUNK_SIZE
 from ..errors import BagError, ConfigError
 from ..topics import RECORDED_TOPICS, TOPIC_CLOCK, TOPIC_RESULT, TOPIC_TYPES, absolute
 from .base import SuspNode
 from .lane import take_queued
-from .params import ParamSpec
+from .params import ParamSpec, node_specs
 from .qos import lockstep_qos, result_qos
 from .runner import run_node
 
@@ -81,21 +80,7 @@ READER_DEPTH = 10000
 #: messages taken from one subscription per callback before the executor serves the others
 DRAIN_MAX = 1000
 
-SPECS: list[ParamSpec] = [
-    ParamSpec("topics", list(DEFAULT_TOPICS), "topics to record, 'name' or 'name:pkg/msg/Type' [-]",
-              read_only=True),
-    ParamSpec("output_dir", "bags", "directory of the per-episode bags [path]", read_only=True),
-    ParamSpec("per_episode", True, "one bag per episode, episode_<id>.mcap [-]", read_only=True),
-    ParamSpec("output", "", "the bag file when per_episode is false; '' = output_dir/recording_<time>.mcap "
-              "[path]", read_only=True),
-    ParamSpec("chunk_size", DEFAULT_CHUNK_SIZE, "MCAP chunk size before compression [bytes]", 1024, 1 << 30,
-              read_only=True),
-    ParamSpec("compression", "zstd", "chunk compression [-]", read_only=True, choices=tuple(COMPRESSIONS)),
-    ParamSpec("close_delay", 1.0, "wait between an episode's result and closing its bag [s]", 0.0, 60.0),
-    ParamSpec("idle_close", 30.0, "close an episode's bag after this long without messages, 0 = never [s]",
-              0.0, 86400.0),
-    ParamSpec("trial_params", "", "JSON object of flat episode parameters stored in each trial record [-]"),
-]
+SPECS: list[ParamSpec] = node_specs("recorder")
 
 
 def subscription_qos(topic: str, offered: Sequence[QoSProfile] = ()) -> QoSProfile:

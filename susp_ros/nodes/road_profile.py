@@ -22,18 +22,13 @@ from ..errors import SuspError
 from ..topics import TOPIC_CLOCK, TOPIC_ROAD, reset_service_name
 from .base import SuspNode
 from .convert import stamp, stamp_to_sec
-from .params import FLUSH_SPEC, ParamSpec
+from .params import ParamSpec, node_specs
 from .qos import lockstep_qos, small_qos
 from .runner import run_node
-from .schemas import ROAD_SPECS
 
 NODE = "road_profile"
 
-SPECS: list[ParamSpec] = ROAD_SPECS + [
-    ParamSpec("lookahead", 200, "road samples published ahead of the clock [steps]", 1, 100000),
-    ParamSpec("qos_depth", 10000, "history depth of /road_input [-]", 10, 1000000, read_only=True),
-    FLUSH_SPEC,
-]
+SPECS: list[ParamSpec] = node_specs("road_profile")
 
 
 class RoadProfileNode(SuspNode):

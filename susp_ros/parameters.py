@@ -381,9 +381,8 @@ def _bag_rows() -> list[ParamSpec]:
                   read_only=True, nodes=ply),
         ParamSpec("ack_timeout", 5.0, "after the last message, longest wait for reliable subscribers to "
                   "acknowledge everything (0 = exit at once) [s]", 0.0, 3600.0, read_only=True, nodes=ply),
-        # declared by the player itself without a default (every topic of the bag): checked at start-up
-        ParamSpec("topics", [""], "only these topics (default: every topic of the bag) [-]", read_only=True,
-                  nodes=ply, declared_by="player"),
+        ParamSpec("topics", [""], "only these topics; [''] (the default) = every topic of the bag [-]",
+                  read_only=True, nodes=ply),
     ]
 
 

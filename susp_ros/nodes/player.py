@@ -29,16 +29,13 @@ import threading
 from collections.abc import Sequence
 from typing import Any
 
-from rcl_interfaces.msg import ParameterDescriptor, ParameterType
-from rclpy.exceptions import ParameterUninitializedException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-from rclpy.parameter import Parameter
 from rclpy.utilities import remove_ros_args
 
 from ..bag.player import Player, PlayOptions, PlayReport
 from ..errors import ConfigError
 from .base import SuspNode
-from .params import ParamSpec, node_specs, start_up_specs
+from .params import ParamSpec, node_specs
 from .runner import run_node
 
 __all__ = ["PlayerNode", "main", "run_player", "SPECS"]
@@ -46,8 +43,8 @@ __all__ = ["PlayerNode", "main", "run_player", "SPECS"]
 NODE_NAME = "player"
 
 SPECS: list[ParamSpec] = node_specs("player")
-#: the ``topics`` parameter as the start-up check sees it (declared in PlayerNode: no default value)
-TOPICS_SPEC = next(s for s in start_up_specs(NODE_NAME, SPECS) if s.name == "topics")
+#: the ``topics`` parameter ([""], the default, plays every topic of the bag)
+TOPICS_SPEC = next(s for s in SPECS if s.name == "topics")
 
 
 class PlayerNode(SuspNode):
@@ -60,9 +57,6 @@ class PlayerNode(SuspNode):
 
     def __init__(self, bag: str | None = None, options: PlayOptions | None = None, **kw: Any) -> None:
         super().__init__(NODE_NAME, SPECS, **kw)
-        self.declare_parameter("topics", Parameter.Type.STRING_ARRAY, ParameterDescriptor(
-            name="topics", type=ParameterType.PARAMETER_STRING_ARRAY, read_only=True,
-            description="only these topics (default: every topic of the bag) [-]"))
         p = self.snapshot()
         path = bag or p["bag"]
         if not path:
@@ -83,10 +77,8 @@ class PlayerNode(SuspNode):
                                f"{self.player.reader.duration / 1e9:.3f} s at rate {self.options.rate:g}")
 
     def _topics_parameter(self) -> tuple[str, ...]:
-        try:
-            return tuple(self.get_parameter("topics").value or ())
-        except ParameterUninitializedException:  # not set: every topic
-            return ()
+        # a declared value (a parameter dump holds it): [""] plays every topic
+        return tuple(t for t in self.get_parameter("topics").value or () if t)
 
     def run(self) -> PlayReport:
         """Play until done or until the context shuts down (SIGINT / SIGTERM)."""
@@ -135,8 +127,7 @@ def run_player(bag: str | None = None, options: PlayOptions | None = None,
     # the bag is read in a thread: hand the GIL over every 0.5 ms (default 5 ms), so that
     # parsing the next chunk delays a due message by well under a millisecond
     sys.setswitchinterval(0.0005)
-    # ``topics`` is declared apart (a string array without a default); it may be overridden too
-    return run_node(lambda: PlayerNode(bag=bag, options=options), [*SPECS, TOPICS_SPEC], NODE_NAME, args,
+    return run_node(lambda: PlayerNode(bag=bag, options=options), SPECS, NODE_NAME, args,
                     spin=_play, prog=prog)
 
 

@@ -426,12 +426,12 @@ def _rows_of(node: str, rows: Iterable[ParamSpec] | None) -> Iterable[ParamSpec]
 
 
 def node_specs(node: str, rows: Iterable[ParamSpec] | None = None) -> list[ParamSpec]:
-    """The rows ``node`` declares from the table (not rclpy's, nor the player's ``topics``), in table order."""
+    """The rows ``node`` declares from the table (not those rclpy declares itself), in table order."""
     return [s for s in _rows_of(node, rows) if node in s.nodes and s.declared_by == "susp_ros"]
 
 
 def extra_specs(node: str, rows: Iterable[ParamSpec] | None = None) -> list[ParamSpec]:
-    """The rows of ``node`` declared by something else than the table's loop (rclpy itself, the node's code)."""
+    """The rows of ``node`` that rclpy declares itself (``use_sim_time``, ``start_type_description_service``)."""
     return [s for s in _rows_of(node, rows) if node in s.nodes and s.declared_by != "susp_ros"]
 
 

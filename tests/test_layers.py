@@ -3,8 +3,8 @@
 Read from the source with ``ast`` (every import, inside functions too), so a
 lazy import cannot hide a cycle.  Layers, lowest first: the names and
 environment modules (``errors``, ``topics``, ``rosenv``, ``dds``), ``core``,
-``config`` / ``optim``, ``bag``, ``nodes``, then ``graph`` and the reports,
-then ``commands`` and ``cli``.
+``optim``, ``bag`` with ``config`` and ``parameters`` (the parameter table),
+``nodes``, then ``graph`` and the reports, then ``commands`` and ``cli``.
 """
 from __future__ import annotations
 

@@ -15,11 +15,10 @@ import numpy as np
 from rclpy.action import ActionServer
 from susp_interfaces.action import EvaluateDesigns
 
-from ..config import road_from_flat
+from ..config import episode_config_from_flat
 from ..core.evaluate import EpisodeConfig, evaluate
 from ..core.params import DESIGN_NAMES
 from ..errors import SuspError
-from ..parameters import lqr_groups
 from .base import SuspNode
 from .convert import result_to_msg
 from .params import ParamSpec, node_specs
@@ -39,19 +38,16 @@ class EvaluatorNode(SuspNode):
         self.get_logger().info(f"evaluator ready: action {self.get_fully_qualified_name()}/evaluate")
 
     def episode_config(self, mode: str, controller: str = "lqr") -> EpisodeConfig:
+        """This node's episode: its ``vehicle.*``, ``road.*`` and ``lqr.*`` parameters read as a parameter
+        file's (:func:`susp_ros.config.episode_config_from_flat`), its node-level settings as the flags."""
+        from ..core.control import force_limit
         from ..core.metrics import Limits
 
         p = self.snapshot()
-        vehicle = self.vehicle()
-        lim = float(p["force_limit"])
-        groups = lqr_groups(p)
-        from ..core.lqr import log_weights
-        return EpisodeConfig(vehicle=vehicle, road=road_from_flat(p, vehicle.a, vehicle.b),
-                             duration=float(p["duration"]), fs=float(p["rate"]), mode=mode,
-                             controller=controller or "lqr",
-                             controller_rate=float(p["controller_rate"]), force_limit=lim if lim > 0 else None,
-                             lqr_log_weights=tuple(log_weights(groups)), lqr_r=float(p["lqr.r"]),
-                             limits=Limits(alpha=float(p["alpha"])))
+        return episode_config_from_flat(p, duration=float(p["duration"]), fs=float(p["rate"]), mode=mode,
+                                        controller=controller or "lqr", controller_rate=float(p["controller_rate"]),
+                                        force_limit=force_limit(p["force_limit"]),
+                                        limits=Limits(alpha=float(p["alpha"])))
 
     def execute_callback(self, goal_handle) -> EvaluateDesigns.Result:  # noqa: ANN001
         g = goal_handle.request

@@ -17,7 +17,7 @@ from typing import Any
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType
 
-from ..core.params import read_params_sections
+from ..core.params import read_params_sections, yaml_loader
 from ..core.rules import RULES
 from ..errors import ConfigError
 from ..parameters import ParamSpec as Row
@@ -165,7 +165,7 @@ def _check_override(key: str, text: str, spec: ParamSpec) -> None:
     import yaml
 
     try:
-        value = yaml.safe_load(text)
+        value = yaml.load(text, Loader=yaml_loader())  # noqa: S506 - a SafeLoader subclass; 2e5 is a double
     except yaml.YAMLError:
         value = text
     if isinstance(spec.default, float) and isinstance(value, int) and not isinstance(value, bool):

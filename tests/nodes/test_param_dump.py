@@ -179,3 +179,16 @@ def test_rclpy_parameter_names_are_rclpys():
     assert set(rows) == {USE_SIM_TIME_NAME, START_TYPE_DESCRIPTION_SERVICE_PARAM}
     assert rows[START_TYPE_DESCRIPTION_SERVICE_PARAM].read_only
     assert all(set(s.nodes) == set(P.NODES) for s in rows.values())
+
+
+def test_override_numbers_are_read_as_rcl_reads_them(client, tmp_path):
+    """``-p vehicle.kt:=2e5``: rcl takes 2e5 as a double (YAML 1.2), so the start-up check must too."""
+    from susp_ros.rosenv import NodeProcess, ros_env
+
+    p = NodeProcess("plant", ["--ros-args", "-p", "vehicle.kt:=2e5"], ros_env(client[2]), tmp_path / "n.log")
+    try:
+        flat = _flat(_dump(client, "plant")["/plant"]["ros__parameters"])
+    finally:
+        code = p.stop(10.0)
+    assert code == 0, (tmp_path / "n.log").read_text()[-2000:]
+    assert flat["vehicle.kt"] == 200000.0

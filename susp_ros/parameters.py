@@ -19,21 +19,22 @@ Ranges and units are the core's one validator's (:mod:`susp_ros.core.rules`, the
 """
 from __future__ import annotations
 
-import argparse
 import functools
 import re
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from .core.control import LAW_PARAMS, LAWS
-from .core.lqr import DEFAULT_LOG_WEIGHTS, WEIGHT_GROUPS
-from .core.params import DESIGN_BOUNDS, DESIGN_NAMES, PAPER_DESIGNS, Design, Vehicle
-from .core.road import ROAD_TYPES, road_parameters
 from .core.rules import LOG_WEIGHT_RULE, RULES, Rule
 from .core.rules import reason as core_reason
 from .errors import ConfigError
 from .topics import RECORDED_TOPICS
+
+if TYPE_CHECKING:
+    import argparse
+
+# the modules giving the rows' defaults (core.control, core.lqr, core.params, core.road, optim, bag) are
+# imported by the sections that need them: a node builds only its own (the recorder needs no road registry)
 
 __all__ = ["ParamSpec", "table", "NODES", "GRAPH_NODES", "node_specs", "node_keys", "extra_specs",
            "spec", "add_flags", "flag_rows", "lqr_groups", "law_values", "markdown_table", "README_BEGIN",
@@ -141,6 +142,8 @@ class ParamSpec:
         if self.by_core:
             if (r := self.core_rule()) is not None:
                 return r.describe()
+            from .core.road import ROAD_TYPES
+
             kind, _, key = self.name[len("road."):].partition(".")
             road = ROAD_TYPES.get(kind)
             fr = road.cls.FLOAT_RULES.get(key) if road is not None else None
@@ -175,6 +178,8 @@ ROAD_FLAGS = ("--road", "--road-class", "--speed", "--road-param")
 
 
 def _road_rows() -> list[ParamSpec]:
+    from .core.road import road_parameters
+
     out = []
     for p in road_parameters():
         kind, _, key = p.name[len("road."):].partition(".")
@@ -194,6 +199,10 @@ def _road_rows() -> list[ParamSpec]:
 
 def _car_rows() -> list[ParamSpec]:
     """``vehicle.*`` (plant, evaluator), ``design.*`` (plant), ``lqr.*`` (controller, evaluator), the laws."""
+    from .core.control import LAW_PARAMS, LAWS
+    from .core.lqr import DEFAULT_LOG_WEIGHTS, WEIGHT_GROUPS
+    from .core.params import DESIGN_BOUNDS, DESIGN_NAMES, PAPER_DESIGNS, Design, Vehicle
+
     car = ("plant", "evaluator")
     rows: list[ParamSpec] = []
     for k, val in Vehicle().as_dict().items():
@@ -281,7 +290,9 @@ def _node_rows() -> list[ParamSpec]:
 
 
 def _optimizer_rows() -> list[ParamSpec]:
-    from .optim.runner import METHODS  # imported by the nodes that own these rows only
+    from .core.control import LAWS
+    from .core.params import DESIGN_BOUNDS, DESIGN_NAMES
+    from .optim.runner import METHODS
 
     opt = ("optimizer",)
     rows = [
@@ -345,7 +356,7 @@ def _optimizer_rows() -> list[ParamSpec]:
 
 
 def _bag_rows() -> list[ParamSpec]:
-    from .bag.writer import COMPRESSIONS, DEFAULT_CHUNK_SIZE  # imported by the nodes that own these rows only
+    from .bag.writer import COMPRESSIONS, DEFAULT_CHUNK_SIZE
 
     rec, ply = ("recorder",), ("player",)
     return [
@@ -460,6 +471,8 @@ def lqr_groups(flat: Mapping[str, Any]) -> dict[str, Any]:
 
 def law_values(flat: Mapping[str, Any], law: str) -> dict[str, float]:
     """The ``<law>.<name>`` values of ``law`` present in a flat mapping (the controller node's parameters)."""
+    from .core.control import LAW_PARAMS
+
     return {q.name: float(flat[f"{law}.{q.name}"]) for q in LAW_PARAMS[law] if f"{law}.{q.name}" in flat}
 
 

@@ -50,6 +50,7 @@ TIER_OF_FILE = {
     "bag/test_live.py": "e2e",            # susp bag metrics on a live `susp sim`
     "nodes/test_sim_cli.py": "e2e",       # `susp sim` as a user runs it
     "nodes/test_optimize_bounds.py": "e2e",  # `susp optimize --bounds` through the optimizer node
+    "nodes/test_road_flags_graph.py": "e2e",  # `susp sim` / `susp optimize` with the road flags
     "test_plots.py": "e2e",               # the demo's 22 paper figures rendered (matplotlib, seconds each)
     "test_plots_frequency.py": "e2e",     # `susp freq` figures
     "test_frequency_cli.py": "e2e",       # `susp freq` / `susp eval --method spectral` as a user runs them

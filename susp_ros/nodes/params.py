@@ -96,7 +96,7 @@ def qos_depth_spec(topics: str) -> ParamSpec:
 
 
 #: the parameter of every episode node that bounds its end-of-episode flush (:func:`susp_ros.dds.flush`)
-FLUSH_SPEC = _node_spec(table_spec("plant", "flush_timeout"))
+FLUSH_SPEC = _node_spec(table_spec("iso_metrics", "flush_timeout"))  # (a section without the car: cheap)
 
 
 def _params_files(argv: Sequence[str]) -> list[str]:

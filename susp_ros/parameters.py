@@ -171,6 +171,8 @@ def _qos_depth(topics: str, nodes: tuple[str, ...]) -> ParamSpec:
 
 
 _EPISODE = ("eval", "sim", "optimize")
+#: ``susp bag play`` (the player node in this process)
+_PLAY = ("bag play",)
 #: the commands of one batch episode and its frequency responses
 _BATCH = ("eval", "freq")
 #: the flags of the road (both methods of eval, sim and optimize; see :func:`road_flat`)
@@ -377,21 +379,26 @@ def _bag_rows() -> list[ParamSpec]:
         ParamSpec("trial_params", "", "JSON object of flat episode parameters stored in each trial record [-]",
                   nodes=rec),
         ParamSpec("bag", "", "bag file (.mcap) or rosbag2 bag directory to play [path]", read_only=True, nodes=ply),
-        ParamSpec("rate", 1.0, "playback speed factor [-]", 1e-3, 1e3, positive=True, read_only=True, nodes=ply),
-        ParamSpec("loop", False, "play again from the start at the end [-]", read_only=True, nodes=ply),
-        ParamSpec("start_offset", 0.0, "bag time skipped at the start [s]", 0.0, 1e9, read_only=True, nodes=ply),
+        ParamSpec("rate", 1.0, "playback speed factor [-]", 1e-3, 1e3, positive=True,
+                  read_only=True, nodes=ply, flag="--rate", commands=_PLAY),
+        ParamSpec("loop", False, "play again from the start at the end [-]",
+                  read_only=True, nodes=ply, flag="--loop", commands=_PLAY),
+        ParamSpec("start_offset", 0.0, "bag time skipped at the start [s]", 0.0, 1e9,
+                  read_only=True, nodes=ply, flag="--start-offset", commands=_PLAY),
         ParamSpec("clock", 0.0, "publish /clock with the bag time at this rate, 0 = off [Hz]", 0.0, 1e4,
                   read_only=True, nodes=ply),
-        ParamSpec("delay", 0.0, "wait before playing [s]", 0.0, 3600.0, read_only=True, nodes=ply),
+        ParamSpec("delay", 0.0, "wait before playing [s]", 0.0, 3600.0,
+                  read_only=True, nodes=ply, flag="--delay", commands=_PLAY),
         ParamSpec("wait_for_subscribers", 0, "subscribers every topic needs before playing starts [-]", 0, 1000,
-                  read_only=True, nodes=ply),
+                  read_only=True, nodes=ply, flag="--wait-for-subscribers", commands=_PLAY),
         ParamSpec("wait_timeout", 10.0, "longest wait for those subscribers [s]", 0.0, 3600.0, read_only=True,
-                  nodes=ply),
+                  nodes=ply, flag="--wait-timeout", commands=_PLAY),
         ParamSpec("match_timeout", 2.0, "before the first message, longest wait until every subscriber shown in "
                   "the ROS graph has matched this player's publishers (0 = do not wait) [s]", 0.0, 3600.0,
                   read_only=True, nodes=ply),
         ParamSpec("ack_timeout", 5.0, "after the last message, longest wait for reliable subscribers to "
-                  "acknowledge everything (0 = exit at once) [s]", 0.0, 3600.0, read_only=True, nodes=ply),
+                  "acknowledge everything (0 = exit at once) [s]", 0.0, 3600.0,
+                  read_only=True, nodes=ply, flag="--ack-timeout", commands=_PLAY),
         ParamSpec("topics", [""], "only these topics; [''] (the default) = every topic of the bag [-]",
                   read_only=True, nodes=ply),
     ]

@@ -112,16 +112,25 @@ def test_a_row_added_to_the_table_appears_everywhere(added, tmp_path):
     assert P.readme_section() not in README.read_text()
 
 
-@pytest.mark.parametrize("command", ["eval", "sim", "optimize"])
+def _subparser(parser, words: list[str]):
+    import argparse
+
+    for w in words:
+        sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+        parser = sub.choices[w]
+    return parser
+
+
+@pytest.mark.parametrize("command", ["eval", "freq", "sim", "optimize", "bag play"])
 def test_every_flag_of_the_table_is_a_flag_of_its_command(command):
     from susp_ros.cli import build_parser
 
-    sub = next(a for a in build_parser()._actions if a.dest == "command")
-    parser = sub.choices[command]
+    parser = _subparser(build_parser(), command.split())
     flags = {o for a in parser._actions for o in a.option_strings}
     want = set(P.flag_rows(command))
     assert want and want <= flags, sorted(want - flags)
-    assert set(P.ROAD_FLAGS) <= flags
+    if command in ("eval", "sim", "optimize"):
+        assert set(P.ROAD_FLAGS) <= flags
 
 
 def test_flag_defaults_and_types_come_from_the_rows():

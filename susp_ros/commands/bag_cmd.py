@@ -32,18 +32,11 @@ def register(sub: Any) -> None:
                         description="Publish a bag's messages onto their topics with their recorded timing "
                                     "(like ros2 bag play); SIGINT stops.")
     pl.add_argument("file")
-    pl.add_argument("--rate", type=float, default=1.0, help="speed factor (default 1)")
-    pl.add_argument("--loop", action="store_true", help="play again at the end, until interrupted")
-    pl.add_argument("--start-offset", type=float, default=0.0, metavar="S", help="skip the first S s of the bag")
+    from ..parameters import add_flags
+    add_flags(pl, "bag play")  # the player's --rate, --loop, --start-offset, --delay, --wait-*, --ack-timeout
     pl.add_argument("--clock", type=float, nargs="?", const=100.0, default=0.0, metavar="HZ",
                     help="publish /clock with the bag time at HZ (default 100 Hz when given)")
     pl.add_argument("--topics", nargs="+", default=(), metavar="TOPIC", help="only these topics")
-    pl.add_argument("--delay", type=float, default=0.0, metavar="S", help="wait S s before playing")
-    pl.add_argument("--wait-for-subscribers", type=int, default=0, metavar="N",
-                    help="wait (up to --wait-timeout s) until every topic has N subscribers")
-    pl.add_argument("--wait-timeout", type=float, default=10.0, metavar="S")
-    pl.add_argument("--ack-timeout", type=float, default=5.0, metavar="S",
-                    help="after the last message wait up to S s for reliable subscribers' acknowledgements")
     pl.set_defaults(func=run_play)
 
     m = bag.add_parser("metrics", help="recompute the episode's metrics from its recorded states",

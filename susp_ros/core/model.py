@@ -53,6 +53,7 @@ __all__ = [
     "FullCarModel",
     "build_model",
     "corner_positions",
+    "body_point_vector",
     "output_matrices",
     "outputs",
 ]
@@ -78,6 +79,11 @@ def _body_point(x: float, y: float) -> np.ndarray:
     u[_TH] = -x
     u[_PHI] = y
     return u
+
+
+def body_point_vector(x: float, y: float) -> np.ndarray:
+    """Row vector u (8,) with u . q = vertical displacement of the body point (x forward, y left), m."""
+    return _body_point(x, y)
 
 
 def _connections(v: Vehicle) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -5,7 +5,8 @@
   looks type support up by name.
 * :func:`stamp_reader` builds, for one message class, a function that reads
   the header stamp (or a ``builtin_interfaces/Time`` first field such as
-  ``rosgraph_msgs/Clock.clock``) and a ``uint32 episode_id`` second field
+  ``rosgraph_msgs/Clock.clock``; for a sequence of stamped messages such as
+  ``visualization_msgs/MarkerArray``, its first element's) and a ``uint32 episode_id`` second field
   directly from the serialized CDR bytes, without deserializing the message:
   the recorder does this for every message it writes.
 * :func:`step_reader` reads ``(episode_id, step)`` of the lockstep messages
@@ -101,7 +102,7 @@ def stamp_reader(cls: type) -> StampReader:
     has_header = first_type in ("std_msgs/Header", "std_msgs/msg/Header")
     has_time = first_type in ("builtin_interfaces/Time", "builtin_interfaces/msg/Time")
     if not (has_header or has_time):
-        return _no_stamp
+        return _sequence_stamp_reader(first_type)
     has_episode = has_header and len(fields) > 1 and fields[1] == ("episode_id", "uint32")
 
     def read(data: bytes) -> tuple[int | None, int | None]:
@@ -114,6 +115,33 @@ def stamp_reader(cls: type) -> StampReader:
                 (n,) = struct.unpack_from(endian + "I", data, 12)
                 (episode,) = struct.unpack_from(endian + "I", data, 4 + _align(12 + n, 4))
             return stamp, episode
+        except (struct.error, IndexError):
+            return None, None
+
+    return read
+
+
+def _sequence_stamp_reader(first_type: str) -> StampReader:
+    """A first field ``sequence<pkg/Type>`` whose type starts with a header (``MarkerArray``, ``TFMessage``):
+    the stamp of its first element (None when empty), no episode id."""
+    if not (first_type.startswith("sequence<") and first_type.endswith(">")):
+        return _no_stamp
+    try:
+        element = import_message_type(first_type[len("sequence<"):-1])
+    except BagError:
+        return _no_stamp
+    inner = list(element.get_fields_and_field_types().values())  # type: ignore[attr-defined]
+    if not inner or inner[0] not in ("std_msgs/Header", "std_msgs/msg/Header"):
+        return _no_stamp
+
+    def read(data: bytes) -> tuple[int | None, int | None]:
+        try:
+            endian = "<" if data[1] & 1 else ">"
+            (count,) = struct.unpack_from(endian + "I", data, 4)
+            if count == 0:
+                return None, None
+            sec, nsec = struct.unpack_from(endian + "iI", data, 8)  # the first element's header stamp
+            return sec * 1_000_000_000 + nsec, None
         except (struct.error, IndexError):
             return None, None
 

@@ -14,6 +14,8 @@
   <depend>rosgraph_msgs</depend>
   <depend>rcl_interfaces</depend>
   <depend>action_msgs</depend>
+  <depend>geometry_msgs</depend>
+  <depend>visualization_msgs</depend>
 
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
@@ -26,6 +28,8 @@
   <exec_depend>python-control-pip</exec_depend>
   <exec_depend>mcap-ros2-support</exec_depend>
   <exec_depend>ros2launch</exec_depend>
+  <!-- car_view publishes /tf where tf2_msgs is importable (every ROS install; no PyPI wheel) -->
+  <exec_depend>tf2_msgs</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-catkin-pkg</test_depend>

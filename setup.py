@@ -31,6 +31,7 @@ NODES = {
     "recorder": "susp_ros.nodes.recorder",
     "player": "susp_ros.nodes.player",
     "graph_container": "susp_ros.nodes.container",
+    "car_view": "susp_ros.nodes.car_view",
 }
 
 def _read(path):

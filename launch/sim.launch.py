@@ -8,7 +8,8 @@ paper_ga_passive; the file also sets the plant's mode), ``record``
 controller's law: lqr, skyhook, groundhook, hybrid, semi_skyhook; its parameters are
 ``<law>.<name>`` parameters of the controller, docs/core.md), ``namespace``
 (e.g. /g0: every node, topic, service and the action in that namespace, the graph's
-clock on <namespace>/clock, so that several graphs share one ROS domain).
+clock on <namespace>/clock, so that several graphs share one ROS domain), ``view``
+(true: also start car_view, the car as markers on car_markers for RViz / Foxglove).
 Then run an episode with the plant's action, e.g.
 ``ros2 action send_goal /run_episode susp_interfaces/action/RunEpisode "{episode_id: 1, duration: 10.0}" --feedback``.
 
@@ -50,6 +51,8 @@ def generate_launch_description():
                     remappings=[(t, t[1:]) for t in RECORDED_TOPICS],
                     parameters=[{"use_sim_time": True, "output_dir": LaunchConfiguration("bag_dir")}],
                     condition=IfCondition(LaunchConfiguration("record")))
+    view = Node(package="susp_ros", executable="car_view", name="car_view", namespace=ns, parameters=params,
+                output="screen", remappings=clock, condition=IfCondition(LaunchConfiguration("view")))
     return LaunchDescription([
         DeclareLaunchArgument("design", default_value="paper_ga_passive",
                               description="config/design_<name>.yaml: paper_ga_passive, paper_ga_active, "
@@ -59,6 +62,9 @@ def generate_launch_description():
                                                                       "hybrid, semi_skyhook"),
         DeclareLaunchArgument("bag_dir", default_value="bags", description="recorder output directory"),
         DeclareLaunchArgument("namespace", default_value="", description="ROS namespace of the graph, e.g. /g0"),
+        DeclareLaunchArgument("view", default_value="false",
+                              description="also start car_view (markers on car_markers for RViz / Foxglove)"),
         *nodes,
         recorder,
+        view,
     ])

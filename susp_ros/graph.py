@@ -31,9 +31,11 @@ from .topics import (
     RECORDED_TOPICS,
     TOPIC_CLOCK,
     TOPIC_COMMAND,
+    TOPIC_MARKERS,
     TOPIC_RESULT,
     TOPIC_ROAD,
     TOPIC_STATE,
+    VIEW_NODE,
     reset_service_name,
 )
 
@@ -75,12 +77,14 @@ class Graph:
     composed : run the four graph nodes in one ``graph_container`` process (ROS 2 composition;
         the same node names, parameters and topics) instead of one process each
     namespace : ROS namespace of every node of this graph ("" = the root), e.g. "/g0"
+    view : also start the ``car_view`` node (markers on ``car_markers``; recorded with ``record_dir``).
+        It is not part of the lockstep: nothing waits for it, and its exit fails no episode
     """
 
     def __init__(self, params_files: Sequence[str | Path] = (), domain_id: int | None = None,
                  log_dir: str | Path | None = None, record_dir: str | Path | None = None,
                  nodes: Sequence[str] = GRAPH_NODES, controller_cmd: Sequence[str] | None = None,
-                 composed: bool = False, namespace: str = "") -> None:
+                 composed: bool = False, namespace: str = "", view: bool = False) -> None:
         self.namespace = normalize_namespace(namespace)
         self.controller_cmd = list(controller_cmd) if controller_cmd else None
         if composed and (set(nodes) != set(GRAPH_NODES) or self.controller_cmd):
@@ -97,6 +101,7 @@ class Graph:
         self.params_files = [str(p) for p in defaults if p.exists()] + [str(p) for p in params_files]
         self.node_names = list(nodes)
         self.record_dir = Path(record_dir) if record_dir else None
+        self.view = bool(view)
         self.procs: dict[str, NodeProcess] = {}
         self._node: Any = None
         self._action: Any = None
@@ -157,6 +162,8 @@ class Graph:
             # every node starts at full priority (iso_metrics, with the ISO filters' scipy.signal, has the
             # longest start-up); the background ones are reniced once the graph is up (_renice_background)
             self.procs[name] = NodeProcess(name, self._args(), self.env, self.log_dir / f"{name}.log")
+        if self.view:
+            self.procs[VIEW_NODE] = NodeProcess(VIEW_NODE, self._args(), self.env, self.log_dir / f"{VIEW_NODE}.log")
         if not rclpy.ok():
             rclpy.init()
             self._rclpy_owned = True
@@ -235,8 +242,9 @@ class Graph:
             self._check_alive()
             ready = True
             for topic, pub in ((self.name(TOPIC_STATE), "plant"), (self.name(TOPIC_ROAD), "road_profile"),
-                               (self.name(TOPIC_CLOCK), "plant"), (self.name(TOPIC_COMMAND), "controller")):
-                if pub not in self.node_names:
+                               (self.name(TOPIC_CLOCK), "plant"), (self.name(TOPIC_COMMAND), "controller"),
+                               (self.name(TOPIC_MARKERS), VIEW_NODE)):
+                if pub not in self.node_names and not (pub == VIEW_NODE and self.view):
                     continue
                 subs = self._node.get_subscriptions_info_by_topic(topic)
                 pubs = self._node.get_publishers_info_by_topic(topic)
@@ -254,6 +262,8 @@ class Graph:
 
     def _check_alive(self) -> None:
         for name, p in self.procs.items():
+            if name == VIEW_NODE:  # not part of the lockstep: its exit fails no episode (its log says why)
+                continue
             if not p.alive():
                 log = self.log_dir / f"{name}.log"
                 tail = log.read_text(errors="replace").strip().splitlines()[-5:] if log.exists() else []

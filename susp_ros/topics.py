@@ -17,7 +17,7 @@ from __future__ import annotations
 __all__ = [
     "TOPIC_CLOCK", "TOPIC_ROAD", "TOPIC_STATE", "TOPIC_COMMAND", "TOPIC_PROGRESS", "TOPIC_RESULT",
     "TOPIC_OPT_PROGRESS", "TOPIC_OPT_BEST", "EPISODE_ACTION", "reset_service_name", "absolute", "TOPIC_TYPES",
-    "RECORDED_TOPICS", "GRAPH_NODES",
+    "RECORDED_TOPICS", "GRAPH_NODES", "TOPIC_MARKERS", "VIEW_NODE",
 ]
 
 #: the nodes of the episode graph, in start order (``susp sim``, ``launch/sim.launch.py``)
@@ -32,6 +32,9 @@ TOPIC_PROGRESS = "iso_metrics/progress"
 TOPIC_RESULT = "episode_result"
 TOPIC_OPT_PROGRESS = "optimizer/progress"
 TOPIC_OPT_BEST = "optimizer/best"
+#: the car_view node's markers (visualization_msgs/MarkerArray); the node is not part of the episode graph
+TOPIC_MARKERS = "car_markers"
+VIEW_NODE = "car_view"
 #: the plant's episode action
 EPISODE_ACTION = "run_episode"
 
@@ -55,8 +58,11 @@ TOPIC_TYPES: dict[str, str] = {
     absolute(TOPIC_PROGRESS): "susp_interfaces/msg/EpisodeProgress",
     absolute(TOPIC_RESULT): "susp_interfaces/msg/EpisodeResult",
     absolute(TOPIC_OPT_PROGRESS): "susp_interfaces/msg/OptimizerProgress",
+    absolute(TOPIC_MARKERS): "visualization_msgs/msg/MarkerArray",
 }
 
-#: the topics a recorder records by default (``susp sim --record``, ``record:=true`` in the launch file)
+#: the topics a recorder records by default (``susp sim --record``, ``record:=true`` in the launch file);
+#: ``/car_markers`` has a publisher only when the car_view node runs (``--view``, ``view:=true``), and a
+#: bag gets a topic only with its first message
 RECORDED_TOPICS: tuple[str, ...] = tuple(absolute(t) for t in (
-    TOPIC_CLOCK, TOPIC_ROAD, TOPIC_STATE, TOPIC_COMMAND, TOPIC_PROGRESS, TOPIC_RESULT))
+    TOPIC_CLOCK, TOPIC_ROAD, TOPIC_STATE, TOPIC_COMMAND, TOPIC_PROGRESS, TOPIC_RESULT, TOPIC_MARKERS))

@@ -188,8 +188,9 @@ def test_stand_in_rejects_a_nested_list_as_launch_3_4_does():
 
 def test_declared_arguments(description):
     args = _args(description)
-    assert set(args) == {"design", "record", "bag_dir", "law", "namespace"}
+    assert set(args) == {"design", "record", "bag_dir", "law", "namespace", "view"}
     assert args["record"].default_value == "false"
+    assert args["view"].default_value == "false"
     from susp_ros.core.control import LAWS
     from susp_ros.nodes.controller import SPECS
     law = next(s for s in SPECS if s.name == "law")
@@ -255,3 +256,18 @@ def test_every_executable_is_installed_by_setup_py(description):
     for e in description.entities:
         if isinstance(e, Node):
             assert e.kw["executable"] in nodes
+
+
+@pytest.mark.parametrize("view,started", [("false", False), ("true", True)])
+def test_car_view_behind_the_view_argument(description, view, started):
+    """``view:=true`` starts car_view with the graph's parameter files, as ``Graph(view=True)`` does."""
+    from susp_ros.config import config_dir
+
+    cfg = config_dir()
+    views = [e for e in description.entities if isinstance(e, Node) and e.kw["executable"] == "car_view"]
+    assert len(views) == 1
+    ctx = _ctx(description, cfg.parent, view=view)
+    assert views[0].kw["condition"].evaluate(ctx) is started
+    assert views[0].kw["name"] == "car_view"
+    want = _graph(params_files=[cfg / "design_paper_ga_passive.yaml"], view=True).params_files
+    assert views[0].parameter_files(ctx) == want

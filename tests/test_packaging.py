@@ -133,7 +133,9 @@ def test_package_xml_parses_and_validates(rel, name, build_type):
 # dependency goes here after checking it there.
 ROS_PACKAGES = {"action_msgs", "ament_cmake", "ament_index_python", "builtin_interfaces", "rcl_interfaces",
                 "rclpy", "ros2launch", "rosgraph_msgs", "rosidl_default_generators", "rosidl_default_runtime",
-                "std_msgs", "susp_interfaces"}
+                "std_msgs", "susp_interfaces",
+                # common_interfaces and geometry2 in jazzy/distribution.yaml (the car_view node)
+                "geometry_msgs", "visualization_msgs", "tf2_msgs"}
 ROSDEP_KEYS = {"mcap-ros2-support", "python-control-pip", "python3-catkin-pkg", "python3-matplotlib",
                "python3-numpy", "python3-pytest", "python3-scipy", "python3-yaml"}
 

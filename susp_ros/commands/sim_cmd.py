@@ -27,6 +27,9 @@ def register(sub: Any) -> None:
     p.add_argument("--params-file", action="append", default=[], metavar="YAML",
                    help="extra ROS parameter files for the nodes (may repeat)")
     p.add_argument("--record", metavar="DIR", default=None, help="also record the episode as an MCAP bag in DIR")
+    p.add_argument("--view", action="store_true",
+                   help="also start the car_view node: the car as visualization_msgs/MarkerArray on car_markers "
+                        "for RViz or Foxglove (recorded too with --record)")
     p.add_argument("--episode-id", type=int, default=1)
     p.add_argument("--log-dir", default=None, help="keep each node's log here")
     p.add_argument("--namespace", default="", help="ROS namespace of the graph (e.g. /g0: /g0/plant, "
@@ -69,7 +72,7 @@ def run(args: argparse.Namespace) -> int:
             from ..errors import ConfigError
             raise ConfigError("--controller picks a law of the controller node; your --controller-node has its own")
         with Graph(params_files=[*args.params_file, dfile], log_dir=args.log_dir, record_dir=args.record,
-                   controller_cmd=ctl_cmd, namespace=args.namespace) as g:
+                   controller_cmd=ctl_cmd, namespace=args.namespace, view=args.view) as g:
             if not args.json:
                 print(f"susp sim: graph up (ROS_DOMAIN_ID={g.env['ROS_DOMAIN_ID']}"
                       f"{', namespace ' + g.namespace if g.namespace else ''}); running {label} ({mode}), "

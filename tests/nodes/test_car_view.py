@@ -1,0 +1,157 @@
+"""The car_view node in the real graph (separate processes over DDS): markers in the bag equal the state,
+and a car_view that stalls or starts late changes nothing of an episode (issue 20).
+
+Oracles: the recorded ``/vehicle_state`` of the same bag, decoded by an independent reader
+(rosbags, types built only from the schemas stored in the bag); the orientation from scipy's
+Euler-angle rotation; the episode result of the same graph with no car_view at all (an episode
+is deterministic, so its result is equal bit for bit).
+"""
+from __future__ import annotations
+
+import os
+import signal
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from susp_ros.bag.process import wait_for_bag
+from susp_ros.core.params import Vehicle
+from susp_ros.core.scene import SceneGeometry
+
+DURATION = 1.0
+RATE = 50.0  # car_view's default
+G = SceneGeometry()
+
+
+def _same_result(a: dict[str, Any], b: dict[str, Any]) -> None:
+    keys = set(a) - {"episode_id"}
+    assert keys == set(b) - {"episode_id"}
+    for k in sorted(keys):
+        assert a[k] == b[k], k  # bit for bit
+
+
+def _read_bag(bag: Path) -> tuple[dict[int, Any], list[Any], dict[str, Any]]:
+    from rosbags.highlevel import AnyReader
+
+    states: dict[int, Any] = {}
+    markers: list[Any] = []
+    with AnyReader([bag]) as r:
+        conns = {c.topic: c for c in r.connections}
+        types = {c.topic: c.msgtype for c in r.connections}
+        want = [conns[t] for t in ("/vehicle_state", "/car_markers")]
+        for c, _, raw in r.messages(connections=want):
+            m = r.deserialize(raw, c.msgtype)
+            if c.topic == "/vehicle_state":
+                states[m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec] = m
+            else:
+                markers.append(m)
+    return states, markers, types
+
+
+def test_recorded_markers_equal_the_recorded_state_and_a_stalled_view_blocks_nothing(
+        tmp_path: Path) -> None:
+    from susp_ros.graph import Graph
+
+    with Graph(record_dir=tmp_path / "bags", log_dir=tmp_path / "logs", view=True) as g:
+        r1 = g.run_episode(1, DURATION)
+        assert r1["error"] is None, r1
+        view = g.procs["car_view"]
+        os.kill(view.pid, signal.SIGSTOP)  # stalled: reads nothing, acknowledges nothing
+        try:
+            r2 = g.run_episode(2, DURATION)
+        finally:
+            os.kill(view.pid, signal.SIGCONT)
+        assert r2["error"] is None, r2
+        _same_result(r1, r2)
+        bag = wait_for_bag(tmp_path / "bags" / "episode_1.mcap", timeout=20)
+        assert view.alive()
+    plant_log = (tmp_path / "logs" / "plant.log").read_text()
+    assert "not acknowledged" not in plant_log, plant_log[-2000:]
+
+    states, markers, types = _read_bag(bag)
+    assert types["/car_markers"] == "visualization_msgs/msg/MarkerArray"
+    assert len(states) == int(DURATION * 1000) + 1
+    # at most one array per 1/RATE s of sim time from t = 0; a car_view that cannot keep up with a lockstep
+    # episode faster than real time skips states (best effort, keep-last): then it draws a later one
+    n_expected = int(DURATION * RATE) + 1
+    assert n_expected // 4 <= len(markers) <= n_expected, len(markers)
+    v = Vehicle()
+    checked = 0
+    for arr in markers:
+        by = {(m.ns, m.id): m for m in arr.markers}
+        body = by[("body", 0)]
+        key = body.header.stamp.sec * 1_000_000_000 + body.header.stamp.nanosec
+        s = states[key]  # every array is stamped with a state the plant published
+        x = np.asarray(s.x)
+        assert body.header.frame_id == "car"
+        p, o = body.pose.position, body.pose.orientation
+        assert p.z - G.body_height == pytest.approx(s.body_displacement, abs=1e-9)
+        assert (p.x, p.y) == pytest.approx((0.5 * (v.a - v.b), 0.0), abs=1e-12)
+        want = Rotation.from_euler("xyz", [s.roll, s.pitch, 0.0]).as_quat()
+        assert np.allclose([o.x, o.y, o.z, o.w], want, atol=1e-9, rtol=0), (s.roll, s.pitch)
+        for i in range(4):
+            w = by[("wheels", i)].pose.position
+            assert w.z - G.wheel_radius == pytest.approx(s.wheel_displacement[i], abs=1e-9)
+            assert w.z - G.wheel_radius == pytest.approx(x[8 + 2 * i], abs=1e-9)
+        seat = by[("seat", 0)].pose.position
+        assert seat.z - G.seat_height == pytest.approx(s.seat_displacement, abs=1e-9)
+        susp = by[("suspension", 0)].points
+        for i in range(4):  # corner -> wheel centre: the suspension travel
+            assert susp[2 * i].z - susp[2 * i + 1].z - (G.corner_height - G.wheel_radius) == pytest.approx(
+                s.suspension_travel[i], abs=1e-9)
+        tyre = by[("tyres", 0)].points
+        for i in range(4):  # wheel centre -> road: the tyre deflection
+            assert tyre[2 * i].z - tyre[2 * i + 1].z - G.wheel_radius == pytest.approx(
+                s.tyre_deflection[i], abs=1e-9)
+        checked += 1
+    assert checked == len(markers)
+    # markers were published in sim time at RATE: stamps on the 20 ms grid (the first state at or after it)
+    stamps = sorted(m.markers[0].header.stamp.sec + m.markers[0].header.stamp.nanosec * 1e-9 for m in markers)
+    assert stamps[0] == 0.0
+    bins = [int(np.floor(t * RATE + 1e-6)) for t in stamps]
+    assert bins == sorted(set(bins)), bins  # at most one array per 1/RATE s of sim time
+
+
+def test_a_car_view_started_late_changes_nothing(tmp_path: Path) -> None:
+    from susp_ros.graph import Graph
+    from susp_ros.rosenv import NodeProcess
+
+    with Graph(log_dir=tmp_path / "logs") as g:
+        r0 = g.run_episode(1, DURATION)
+        fut = g.send_episode(2, DURATION)
+        late = NodeProcess("car_view", g._args(), g.env, tmp_path / "logs" / "car_view.log")
+        try:
+            g._spin_until(fut, 30.0, "episode 2 not accepted")
+            handle = fut.result()
+            assert handle.accepted
+            res = handle.get_result_async()
+            g._spin_until(res, 120.0, "episode 2 did not finish")
+            from susp_ros.nodes.convert import result_from_msg
+            r1 = result_from_msg(res.result().result.result)
+            # car_view up now: episode 3 is drawn (this client reads the markers) and is the same again
+            end = time.monotonic() + 60
+            while not any(i.node_name == "car_view" for i in g._node.get_subscriptions_info_by_topic(
+                    "/vehicle_state")) and time.monotonic() < end:
+                time.sleep(0.1)
+            import rclpy
+            from visualization_msgs.msg import MarkerArray
+
+            got: list[Any] = []
+            sub = g._node.create_subscription(MarkerArray, "/car_markers", got.append, 100)
+            time.sleep(1.0)  # the client's reader matches car_view's writer
+            r2 = g.run_episode(3, DURATION)
+            end = time.monotonic() + 10
+            while len(got) < int(DURATION * RATE) // 2 and time.monotonic() < end:
+                rclpy.spin_once(g._node, timeout_sec=0.05)
+            g._node.destroy_subscription(sub)
+        finally:
+            code = late.stop()
+    assert r0["error"] is None
+    _same_result(r0, r1)
+    _same_result(r0, r2)
+    assert len(got) >= int(DURATION * RATE) // 2, len(got)
+    assert code == 0, code

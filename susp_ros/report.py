@@ -16,7 +16,7 @@ from .core import iso2631
 from .core.evaluate import EpisodeConfig, evaluate_one, time_histories
 from .core.params import PAPER_DESIGNS, PAPER_TABLE3, Vehicle
 
-__all__ = ["ROWS", "studies", "write_report", "compare_controllers", "COMPARE_LAWS"]
+__all__ = ["ROWS", "studies", "write_report", "compare_controllers", "COMPARE_LAWS", "md_cell"]
 
 #: laws optimised for the controller comparison (LQR comes from the demo's active GA run)
 COMPARE_LAWS: tuple[str, ...] = ("skyhook", "groundhook", "hybrid", "semi_skyhook")
@@ -50,6 +50,11 @@ ROWS: list[tuple[str, str, str, int | None, str]] = [
 def _val(r: Mapping[str, Any], key: str, idx: int | None) -> float:
     v = r[key]
     return float(v[idx] if idx is not None else v)
+
+
+def md_cell(text: str) -> str:
+    """``text`` as one Markdown table cell: a ``|`` in it (``|Zi|``) escaped, else it would split the cell."""
+    return str(text).replace("|", "\\|")
 
 
 def _pct(ours: float, paper: float) -> str:
@@ -218,7 +223,8 @@ def _table3(graph: Mapping[str, Mapping[str, Any]], optima: Mapping[str, Mapping
             pv = float(pt[pkey][idx] if idx is not None else pt[pkey])
             gv = _val(g, key, idx) if g else float("nan")
             ov = _val(o, key, idx) if o else float("nan")
-            lines.append(f"| {label} | {unit} | {pv:.4g} | {gv:.4g} | {_pct(gv, pv)} | {ov:.4g} | {_pct(ov, pv)} |")
+            lines.append(f"| {md_cell(label)} | {unit} | {pv:.4g} | {gv:.4g} | {_pct(gv, pv)} | {ov:.4g} | "
+                         f"{_pct(ov, pv)} |")
         if o:
             lines.append(f"| objective Y / feasible | | | {g['objective']:.4g} / {g['feasible']} | | "
                          f"{o['objective']:.4g} / {o['feasible']} | |")

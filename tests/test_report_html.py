@@ -74,3 +74,62 @@ def test_text_is_escaped() -> None:
     page = _html("| a |\n|---|\n| x < y & z |\n")
     assert "x &lt; y &amp; z" in page
     assert _parse(page).text["td"] == ["x < y & z"]
+
+
+class _Tables(HTMLParser):
+    """Every table of a page as its rows, each row the texts of its cells (th and td)."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.tables: list[list[list[str]]] = []
+        self._cell: list[str] | None = None
+
+    def handle_starttag(self, tag: str, attrs: list[tuple[str, str | None]]) -> None:
+        if tag == "table":
+            self.tables.append([])
+        elif tag == "tr":
+            self.tables[-1].append([])
+        elif tag in ("td", "th"):
+            self._cell = []
+
+    def handle_endtag(self, tag: str) -> None:
+        if tag in ("td", "th") and self._cell is not None:
+            self.tables[-1][-1].append("".join(self._cell).strip())
+            self._cell = None
+
+    def handle_data(self, data: str) -> None:
+        if self._cell is not None:
+            self._cell.append(data)
+
+
+def table_shapes_ok(page: str) -> list[list[list[str]]]:
+    """The page's tables; asserts every row has as many cells as the header row of its table."""
+    p = _Tables()
+    p.feed(page)
+    p.close()
+    for t in p.tables:
+        assert t, "empty table"
+        for row in t[1:]:
+            assert len(row) == len(t[0]), (t[0], row)
+    return p.tables
+
+
+def test_table3_rows_have_as_many_cells_as_the_header() -> None:
+    """Issue 20: the label 'Max road holding |Zi| FL' split its cell (unit column 'Zi', paper column 'FL')."""
+    from susp_ros.core.evaluate import EpisodeConfig, evaluate_one
+    from susp_ros.core.params import PAPER_DESIGNS
+    from susp_ros.report import ROWS, _table3
+
+    graph = {n: evaluate_one(PAPER_DESIGNS[n], EpisodeConfig(mode="active" if "active" in n else "passive",
+                                                            duration=2.0))
+             for n in ("paper-ga-passive", "paper-ga-active")}
+    tables = table_shapes_ok(_html("\n".join(_table3(graph, {}))))
+    assert len(tables) == 4
+    for t in tables:
+        assert len(t[0]) == 7
+        labels = [row[0] for row in t[1:]]
+        for label, _, _, _, unit in ROWS:
+            row = t[1 + labels.index(label)]  # the label whole, '|' and all
+            assert row[1] == unit, row
+    assert "Max road holding |Zi| FL" in [r[0] for r in tables[0]]
+

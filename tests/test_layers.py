@@ -19,7 +19,7 @@ ROOT = Path(__file__).resolve().parent.parent / "susp_ros"
 RANK = {
     "susp_ros": 0, "errors": 0, "topics": 0, "rosenv": 1, "dds": 1,
     "core": 2, "config": 3, "optim": 3, "bag": 4, "nodes": 5,
-    "graph": 6, "netns": 6, "plots": 6, "report": 6, "report_frequency": 6,
+    "graph": 6, "netns": 6, "plots": 6, "animate": 6, "report": 6, "report_frequency": 6,
     "commands": 7, "cli": 7,
 }
 #: modules of nodes/ that are not nodes: every node may use them; they use no node

@@ -65,6 +65,23 @@ def register(sub: Any) -> None:
     pt.add_argument("--episode", type=int, default=None)
     pt.set_defaults(func=run_plot)
 
+    an = bag.add_parser("animate", help="side and rear views of the car over the road (GIF, or MP4 with ffmpeg)",
+                        description="Animate the recorded episode of BAG (and of BAG2 beside it, on the same time "
+                                    "axis): side view and rear view of the car over the road, the seat acceleration "
+                                    "below. Frame k shows the recorded state nearest to t = k / fps.")
+    an.add_argument("file")
+    an.add_argument("file2", nargs="?", default=None, metavar="BAG2")
+    an.add_argument("-o", "--out", type=Path, required=True, metavar="FILE", help="FILE.gif (Pillow) or FILE.mp4")
+    an.add_argument("--fps", type=float, default=10.0, help="frames per second of sim time (default 10)")
+    an.add_argument("--dpi", type=int, default=60, help="resolution of the frames (default 60)")
+    an.add_argument("--exaggerate", type=float, default=5.0,
+                    help="vertical scale of displacements and angles in the drawing (default 5; 1 = true scale)")
+    an.add_argument("--end", type=float, default=None, help="last sim time to show (s; default: the episode's end)")
+    an.add_argument("--episode", type=int, default=None, help="episode id (bags holding several)")
+    an.add_argument("--speed", type=float, default=None,
+                    help="forward speed (m/s) for the road under the car (default: the trial's road, else 20)")
+    an.set_defaults(func=run_animate)
+
     r = bag.add_parser("recover", help="recover the complete chunks of a killed recording",
                        description="Write every complete chunk of IN (e.g. left by a recorder killed with "
                                    "SIGKILL) into OUT, a complete bag (default IN.recovered.mcap).")
@@ -227,6 +244,18 @@ def run_plot(args: argparse.Namespace) -> int:
     written = plot_time_histories({label: (st.t, st.signals)}, Path(out), prefix=f"{path.stem}_")
     for p in written:
         print(p)
+    return 0
+
+
+# -- animate ---------------------------------------------------------------------
+def run_animate(args: argparse.Namespace) -> int:
+    """``susp bag animate BAG [BAG2] -o FILE.gif``."""
+    from ..animate import track_from_bag, write_animation
+
+    tracks = [track_from_bag(f, episode=args.episode, speed=args.speed) for f in (args.file, args.file2) if f]
+    out, n = write_animation(tracks, args.out, fps=args.fps, dpi=args.dpi, exaggerate=args.exaggerate,
+                             end=args.end)
+    print(f"{out} ({n} frames at {args.fps:g} fps)")
     return 0
 
 

@@ -61,12 +61,12 @@ def run_demo(out: Path, *, seed: int = 1, scale: float = 1.0, record: bool = Tru
     worst = 0.0
     bags: list[Path] = []
     try:
-        g = Graph(log_dir=out / "logs", record_dir=(out / "bags") if record else None)
+        g = Graph(log_dir=out / "logs", record_dir=(out / "bags") if record else None, view=True)
         g.start(timeout=60.0)
     except GraphError as exc:
         notes.append(f"recording unavailable ({exc}); episodes ran without bags")
         _say(notes[-1])
-        g = Graph(log_dir=out / "logs")
+        g = Graph(log_dir=out / "logs", view=True)
         g.start(timeout=60.0)
     try:
         for i, (name, design) in enumerate(PAPER_DESIGNS.items(), start=1):
@@ -140,6 +140,11 @@ def run_demo(out: Path, *, seed: int = 1, scale: float = 1.0, record: bool = Tru
         figs.append(plots.plot_pareto(F, out / "figures" / "pareto.png", highlight=hl))
     timings["studies and figures"] = time.monotonic() - t0
     t0 = time.monotonic()
+    anim = _animation(out, bags, notes)
+    if anim is not None:
+        figs.append(anim)
+        timings["animation of the GA passive and GA active bags"] = time.monotonic() - t0
+    t0 = time.monotonic()
     _say("frequency domain: transmissibility and spectral comfort")
     from ..report_frequency import frequency_study
     freq_lines, freq_figs = frequency_study(out / "figures", optima.get("ga-passive", {}).get("best", {}).get("design"))
@@ -152,3 +157,25 @@ def run_demo(out: Path, *, seed: int = 1, scale: float = 1.0, record: bool = Tru
                          pareto=pareto, notes=notes, sections=freq_lines, comparison=comparison)
     (out / "graph_results.json").write_text(json.dumps(graph, indent=1))
     return md
+
+
+def _animation(out: Path, bags: list[Path], notes: list[str]) -> Path | None:
+    """figures/animation.gif: the paper's GA passive design (episode 1) beside GA active (episode 2) on the
+    double depression (first 4 s, 8 fps: a few seconds of the demo)."""
+    from dataclasses import replace
+
+    from ..animate import track_from_bag, write_animation
+    from ..errors import SuspError
+
+    by_id = {p.stem: p for p in bags}
+    if "episode_1" not in by_id or "episode_2" not in by_id:
+        notes.append("no animation: the episodes were not recorded")
+        return None
+    try:
+        tracks = [replace(track_from_bag(by_id["episode_1"]), label="paper GA passive design"),
+                  replace(track_from_bag(by_id["episode_2"]), label="paper GA active design (LQR)")]
+        path, _ = write_animation(tracks, out / "figures" / "animation.gif", fps=8.0, dpi=55, end=4.0)
+    except SuspError as exc:
+        notes.append(f"no animation: {exc}")
+        return None
+    return path

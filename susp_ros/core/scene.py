@@ -47,7 +47,7 @@ from .model import N_STATE, body_point_vector, corner_positions
 from .params import Vehicle
 
 __all__ = ["SceneGeometry", "CarScene", "car_scene", "car_travel", "roll_pitch_quaternion", "road_profiles",
-           "CORNER_NAMES"]
+           "CORNER_NAMES", "quaternion_matrix", "box_corners", "frame_samples"]
 
 #: corner names in the model's order
 CORNER_NAMES = ("fl", "rl", "fr", "rr")
@@ -212,3 +212,48 @@ def road_profiles(vehicle: Vehicle, times: np.ndarray, elevation: np.ndarray, t:
         d = dx[keep]
         out.append(np.column_stack([cx + d, np.full(d.size, cy), qi[keep]]))
     return out
+
+
+def quaternion_matrix(q: np.ndarray) -> np.ndarray:
+    """Rotation matrix (3, 3) of a unit quaternion (x, y, z, w)."""
+    x, y, z, w = (float(v) for v in q)
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+
+
+#: the eight corners of a unit box, signs of (x, y, z): index bit 2 = x, bit 1 = y, bit 0 = z
+_BOX = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], dtype=float)
+
+
+def box_corners(scene: CarScene) -> np.ndarray:
+    """(8, 3) corners of the posed body box in the car frame; row ``4 bx + 2 by + bz`` has sign bits (x, y, z)."""
+    local = 0.5 * _BOX * scene.body_size
+    return local @ quaternion_matrix(scene.body_quaternion).T + scene.body_position
+
+
+def frame_samples(t: np.ndarray, fps: float, end: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Frame times ``k / fps`` (k = 0 .. floor(end fps)) and, for each, the sample of ``t`` it shows.
+
+    Parameters
+    ----------
+    t : (n,) sample times (s), increasing, from 0
+    fps : frames per second of sim time
+    end : last time to show (s); default ``t[-1]``.  Beyond ``t[-1]`` a frame shows the last sample
+        (a shorter episode beside a longer one stands still at its end)
+
+    Returns
+    -------
+    times : (K,) frame times (s)
+    index : (K,) index into ``t`` of the sample nearest to each frame time
+    """
+    t = np.asarray(t, dtype=float).reshape(-1)
+    if t.size == 0 or not (np.isfinite(fps) and fps > 0):
+        raise ParameterError(f"frame_samples: need samples and fps > 0 (got {t.size} samples, fps {fps!r})")
+    end = float(t[-1] if end is None else end)
+    n = int(np.floor(end * fps + 1e-9)) + 1
+    times = np.arange(n) / float(fps)
+    right = np.clip(np.searchsorted(t, times), 0, t.size - 1)
+    left = np.clip(right - 1, 0, t.size - 1)
+    index = np.where(np.abs(t[left] - times) <= np.abs(t[right] - times), left, right)
+    return times, index

@@ -69,7 +69,8 @@ def test_package_xml_installed():
     assert pkg.version == parse_package(str(ROOT / "package.xml")).version
 
 
-@pytest.mark.parametrize("sub,pattern", [("config", "*.yaml"), ("config", "*.xml"), ("launch", "*.launch.py")])
+@pytest.mark.parametrize("sub,pattern", [("config", "*.yaml"), ("config", "*.xml"), ("config", "*.json"),
+                                         ("config", "*.rviz"), ("launch", "*.launch.py")])
 def test_config_and_launch_files_installed(sub, pattern):
     for f in sorted((ROOT / sub).glob(pattern)):
         installed = SHARE / sub / f.name

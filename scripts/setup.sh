@@ -111,6 +111,20 @@ if [ "$(sed -n '/^# --- susp_ros environment/,/^# --- end susp_ros environment -
   printf '%s\n' "$ACT_BLOCK" >> "$VENV/bin/activate"
 fi
 
+# 5a. headless Chromium for the report's browser test (tests/test_report_browser.py), where it is missing
+# and apt-get is usable (root, or sudo without a password), as on CI's machine; tried once per venv
+# (SUSP_NO_APT=1 skips it); without it that one test is skipped and says why
+if ! command -v chromium >/dev/null 2>&1 && [ -z "${SUSP_NO_APT:-}" ] && [ ! -f "$STAMPS/chromium-tried" ] \
+    && command -v apt-get >/dev/null 2>&1; then
+  if [ "$(id -u)" = 0 ]; then apt=(apt-get); elif sudo -n true 2>/dev/null; then apt=(sudo -n apt-get); else apt=(); fi
+  if [ ${#apt[@]} -gt 0 ]; then
+    echo "make setup: installing Debian's chromium for the report's browser test (log: $LOG)"
+    { "${apt[@]}" update -qq && DEBIAN_FRONTEND=noninteractive "${apt[@]}" install -y -qq chromium; } >>"$LOG" 2>&1 \
+      || echo "make setup: could not install chromium (details in $LOG); its test will be skipped" >&2
+  fi
+  mkdir -p "$STAMPS" && touch "$STAMPS/chromium-tried"
+fi
+
 # 5. the installed result must work before we claim success. After any step
 # did work (or if no run has verified it yet) import everything; on a run that
 # changed nothing, import the ROS parts (native libraries, generated interfaces,

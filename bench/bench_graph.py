@@ -1,12 +1,13 @@
 """Real-time factor of a 10 s episode through the separate node processes (lockstep), and start-up.
 
-    python bench/bench_graph.py [--duration 10] [--repeat 2] [--startup 3] [--startup-only] [--composed]
+    python bench/bench_graph.py [--duration 10] [--repeat 2] [--startup 3] [--startup-only] [--composed] [--view]
 
 Starts road_profile, plant, controller and iso_metrics as processes over DDS
 (localhost, own domain id), runs passive and active episodes with the
 controller at 1 kHz and at 100 Hz, and prints simulated / wall time.
 Baseline side by side: the same episode with the core's stepper in one
-process (no ROS).
+process (no ROS).  ``--view``: the same processes with the car_view node (markers at 50 Hz of sim
+time) beside them, which is not part of the lockstep: what it costs the episode on a loaded machine.
 
 Start-up (``--startup N``, N runs): wall time from ``Graph()`` (processes not yet
 started) to the graph being up (``Graph.start`` returned), to the first
@@ -82,6 +83,7 @@ def main() -> None:
     ap.add_argument("--startup-only", action="store_true", help="measure start-up only")
     ap.add_argument("--composed", action="store_true",
                     help="also the four nodes composed in one process (graph_container), side by side")
+    ap.add_argument("--view", action="store_true", help="also the processes with car_view running, side by side")
     a = ap.parse_args()
     if a.startup:
         startup(a.startup)
@@ -89,11 +91,12 @@ def main() -> None:
         return
     d = PAPER_DESIGNS["paper-ga-active"]
     cases = (("passive", 1000.0), ("active", 1000.0), ("active", 100.0))
-    walls: dict[tuple[bool, str, float], float] = {}
-    # both layouts alternate, round by round, so that a change in the machine's load hits both alike
+    walls: dict[tuple[str, str, float], float] = {}
+    layouts = ["processes"] + (["composed"] if a.composed else []) + (["view"] if a.view else [])
+    # the layouts alternate, round by round, so that a change in the machine's load hits all alike
     for _round in range(a.repeat):
-        for composed in ((False, True) if a.composed else (False,)):
-            with Graph(composed=composed) as g:
+        for layout in layouts:
+            with Graph(composed=layout == "composed", view=layout == "view") as g:
                 for eid, (mode, rate) in enumerate(cases, start=1):
                     g.set_design(d, mode)
                     g.set_parameters("controller", {"rate": rate})
@@ -101,19 +104,23 @@ def main() -> None:
                     r = g.run_episode(eid, a.duration)
                     w = time.perf_counter() - t0
                     assert r["error"] is None, r["error"]
-                    key = (composed, mode, rate)
+                    key = (layout, mode, rate)
                     walls[key] = min(walls.get(key, float("inf")), w)
     print(f"best of {a.repeat} (load average {os.getloadavg()[0]:.1f})")
-    print("| mode | controller (Hz) | processes: wall (s) / RTF | composed: wall (s) / RTF | in-process stepper RTF |")
-    print("|---|---|---|---|---|")
+    print("| mode | controller (Hz) | processes: wall (s) / RTF | composed: wall (s) / RTF "
+          "| processes + car_view: wall (s) / RTF | in-process stepper RTF |")
+    print("|---|---|---|---|---|---|")
     for mode, rate in cases:
         t0 = time.perf_counter()
         evaluate([d], EpisodeConfig(mode=mode, duration=a.duration, controller_rate=rate), method="stepper")
         base = time.perf_counter() - t0
-        sep = walls[(False, mode, rate)]
-        comp = walls.get((True, mode, rate))
-        cc = f"{comp:.2f} / {a.duration / comp:.2f}x" if comp else "-"
-        print(f"| {mode} | {rate:g} | {sep:.2f} / {a.duration / sep:.2f}x | {cc} | {a.duration / base:.0f}x |")
+        sep = walls[("processes", mode, rate)]
+        cells = []
+        for layout in ("composed", "view"):
+            w = walls.get((layout, mode, rate))
+            cells.append(f"{w:.2f} / {a.duration / w:.2f}x" if w else "-")
+        print(f"| {mode} | {rate:g} | {sep:.2f} / {a.duration / sep:.2f}x | {cells[0]} | {cells[1]} "
+              f"| {a.duration / base:.0f}x |")
 
 
 if __name__ == "__main__":

@@ -154,6 +154,7 @@ def write_animation(tracks: Sequence[Track], out: str | os.PathLike[str], *, fps
             "rsusp": ra.plot([], [], color="green", lw=2)[0],
         })
         acc.plot(tr.t, tr.seat_acc, lw=0.8, label=tr.label)
+    acc.set_xlim(0.0, max(float(fr.times[-1]), 1e-3))
     acc.set_xlabel("t (s)", fontsize=7)
     acc.set_ylabel("seat acc (m/s^2)", fontsize=7)
     acc.tick_params(labelsize=6)

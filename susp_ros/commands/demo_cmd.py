@@ -174,7 +174,7 @@ def _animation(out: Path, bags: list[Path], notes: list[str]) -> Path | None:
     try:
         tracks = [replace(track_from_bag(by_id["episode_1"]), label="paper GA passive design"),
                   replace(track_from_bag(by_id["episode_2"]), label="paper GA active design (LQR)")]
-        path, _ = write_animation(tracks, out / "figures" / "animation.gif", fps=8.0, dpi=55, end=4.0)
+        path, _ = write_animation(tracks, out / "figures" / "animation.gif", fps=8.0, dpi=75, end=4.0)
     except SuspError as exc:
         notes.append(f"no animation: {exc}")
         return None

@@ -109,6 +109,17 @@ def test_recorded_markers_equal_the_recorded_state_and_a_stalled_view_blocks_not
                 s.tyre_deflection[i], abs=1e-9)
         checked += 1
     assert checked == len(markers)
+    # a second independent decoder (mcap-ros2-support, from the schemas in the bag) reads the same markers
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+
+    with open(bag, "rb") as f:
+        other = [m.markers for _, _, _, m in make_reader(f, decoder_factories=[DecoderFactory()])
+                 .iter_decoded_messages(topics=["/car_markers"])]
+    assert len(other) == len(markers)
+    for a, b in zip(other, markers, strict=True):
+        assert [(m.ns, m.id, m.pose.position.z, m.pose.orientation.x, m.pose.orientation.y) for m in a] == [
+            (m.ns, m.id, m.pose.position.z, m.pose.orientation.x, m.pose.orientation.y) for m in b.markers]
     # markers were published in sim time at RATE: stamps on the 20 ms grid (the first state at or after it)
     stamps = sorted(m.markers[0].header.stamp.sec + m.markers[0].header.stamp.nanosec * 1e-9 for m in markers)
     assert stamps[0] == 0.0

@@ -45,6 +45,8 @@ __all__ = ["Graph", "GRAPH_NODES", "design_params_file", "run_episodes_parallel"
 #: reader queue; road_profile publishes ahead of the clock), so that on few cores the plant and
 #: the controller get the CPU first when a message wakes them (bench/bench_graph.py)
 BACKGROUND_NICE: dict[str, int] = {"iso_metrics": 5, "road_profile": 5}
+#: niceness of the car_view node (not part of the lockstep; it skips states when it falls behind)
+VIEW_NICE = 10
 
 
 def design_params_file(design: Design, mode: str, path: Path,
@@ -163,7 +165,9 @@ class Graph:
             # longest start-up); the background ones are reniced once the graph is up (_renice_background)
             self.procs[name] = NodeProcess(name, self._args(), self.env, self.log_dir / f"{name}.log")
         if self.view:
-            self.procs[VIEW_NODE] = NodeProcess(VIEW_NODE, self._args(), self.env, self.log_dir / f"{VIEW_NODE}.log")
+            # lowest priority of all: on few cores the lockstep nodes get the CPU first (bench_graph.py --view)
+            self.procs[VIEW_NODE] = NodeProcess(VIEW_NODE, self._args(), self.env, self.log_dir / f"{VIEW_NODE}.log",
+                                                nice=VIEW_NICE)
         if not rclpy.ok():
             rclpy.init()
             self._rclpy_owned = True

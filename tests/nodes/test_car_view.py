@@ -166,3 +166,22 @@ def test_a_car_view_started_late_changes_nothing(tmp_path: Path) -> None:
     _same_result(r0, r2)
     assert len(got) >= int(DURATION * RATE) // 2, len(got)
     assert code == 0, code
+
+
+@pytest.mark.timeout(600)
+def test_susp_sim_record_view_records_the_markers(tmp_path: Path) -> None:
+    """``susp sim --record DIR --view`` as a user runs it: the bag holds /car_markers beside the episode."""
+    import json
+    import subprocess
+    import sys
+
+    from susp_ros.rosenv import ros_env
+
+    p = subprocess.run([sys.executable, "-m", "susp_ros.cli", "sim", "--duration", "0.5", "--record",
+                        str(tmp_path / "bags"), "--view", "--json"], env=ros_env(), capture_output=True, text=True,
+                       timeout=300, check=False)
+    assert p.returncode == 0, p.stderr[-2000:]
+    assert json.loads(p.stdout)["error"] is None
+    states, markers, types = _read_bag(tmp_path / "bags" / "episode_1.mcap")
+    assert len(states) == 501 and types["/car_markers"] == "visualization_msgs/msg/MarkerArray"
+    assert markers  # at most 26 at 50 Hz over 0.5 s; best effort may skip some

@@ -249,7 +249,7 @@ def frame_samples(t: np.ndarray, fps: float, end: float | None = None) -> tuple[
     """
     t = np.asarray(t, dtype=float).reshape(-1)
     if t.size == 0 or not (np.isfinite(fps) and fps > 0):
-        raise ParameterError(f"frame_samples: need samples and fps > 0 (got {t.size} samples, fps {fps!r})")
+        raise ParameterError(f"fps = {fps!r} must be a number > 0" if t.size else "no samples to show")
     end = float(t[-1] if end is None else end)
     n = int(np.floor(end * fps + 1e-9)) + 1
     times = np.arange(n) / float(fps)

@@ -31,6 +31,7 @@ NODES = {
     "recorder": "susp_ros.nodes.recorder",
     "player": "susp_ros.nodes.player",
     "graph_container": "susp_ros.nodes.container",
+    "car_view": "susp_ros.nodes.car_view",
 }
 
 def _read(path):
@@ -119,7 +120,8 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + PACKAGE]),
         ("share/" + PACKAGE, ["package.xml"]),
-        ("share/" + PACKAGE + "/config", sorted(glob("config/*.yaml") + glob("config/*.xml"))),
+        ("share/" + PACKAGE + "/config", sorted(glob("config/*.yaml") + glob("config/*.xml") + glob("config/*.json")
+                                                + glob("config/*.rviz"))),
         ("share/" + PACKAGE + "/launch", sorted(glob("launch/*.launch.py"))),
     ],
     install_requires=["setuptools"],

@@ -3,7 +3,7 @@
 
 Designs per second for the ride-comfort metrics on one ISO 8608 random road
 (default class C at 20 m/s): the spectral evaluator
-(:func:`susp_ros.core.frequency.spectral_metrics`: FRFs in modal form,
+(:func:`susp_ros.core.spectral_comfort.spectral_metrics`: FRFs in modal form,
 Wk-weighted quadrature, every RMS metric and the random-road constraints) and,
 side by side in the same run on the same road, the time-domain batch evaluator
 (:func:`susp_ros.core.evaluate.evaluate`, 10 s episodes at 1 kHz, one road
@@ -38,8 +38,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--repeats", type=int, default=3)
     a = p.parse_args(argv)
 
-    from susp_ros.core import frequency as fq
     from susp_ros.core import lqr
+    from susp_ros.core import spectral_comfort as sc
     from susp_ros.core.evaluate import EpisodeConfig, evaluate
     from susp_ros.core.model import build_model
     from susp_ros.core.params import DESIGN_BOUNDS, DESIGN_NAMES, Vehicle
@@ -51,7 +51,7 @@ def main(argv: list[str] | None = None) -> int:
     rng = np.random.default_rng(0)
     lo = np.array([DESIGN_BOUNDS[n][0] for n in DESIGN_NAMES])
     hi = np.array([DESIGN_BOUNDS[n][1] for n in DESIGN_NAMES])
-    fq.spectral_metrics(build_model(v, lo[None]), road)  # compile / load the kernel
+    sc.spectral_metrics(build_model(v, lo[None]), road)  # compile / load the kernel
     evaluate(lo[None], EpisodeConfig(road=road, duration=1.0))
 
     def timed(fn, n):
@@ -70,15 +70,15 @@ def main(argv: list[str] | None = None) -> int:
         X = lo + rng.random((P, 6)) * (hi - lo)
         m = build_model(v, X)
         for th in (1, 2):
-            w, c = timed(lambda X=X, th=th: fq.spectral_metrics(build_model(v, X), road, threads=th), P)
+            w, c = timed(lambda X=X, th=th: sc.spectral_metrics(build_model(v, X), road, threads=th), P)
             print(f"| spectral, {th} thread{'s' if th > 1 else ''} | passive | {P} | {w:.0f} | {c:.0f} |", flush=True)
         K = lqr.lqr_gains(m.A, m.G, lqr.log_weights())[0]
-        w, c = timed(lambda X=X, K=K: fq.spectral_metrics(build_model(v, X), road, K, threads=2), P)
+        w, c = timed(lambda X=X, K=K: sc.spectral_metrics(build_model(v, X), road, K, threads=2), P)
         print(f"| spectral, 2 threads | active, given gains K | {P} | {w:.0f} | {c:.0f} |", flush=True)
     P = min(200, max(sizes))
     X = lo + rng.random((P, 6)) * (hi - lo)
     m = build_model(v, X)
-    w, c = timed(lambda: (lambda mm: fq.spectral_metrics(mm, road, lqr.lqr_gains(mm.A, mm.G, lqr.log_weights())[0]))(
+    w, c = timed(lambda: (lambda mm: sc.spectral_metrics(mm, road, lqr.lqr_gains(mm.A, mm.G, lqr.log_weights())[0]))(
         build_model(v, X)), P)
     print(f"| spectral + LQR design per candidate | active | {P} | {w:.0f} | {c:.0f} |", flush=True)
     for mode, n in (("passive", P), ("active", min(P, 50))):
@@ -87,7 +87,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"| time domain, 10 s episode at 1 kHz | {mode} | {n} | {w:.0f} | {c:.0f} |", flush=True)
     # what one 10 s time-domain episode is worth: spread of seat_wrms^2 over road realisations
     d = X[:1]
-    spec = fq.spectral_metrics(build_model(v, d), road).metrics["seat_wrms"][0] ** 2
+    spec = sc.spectral_metrics(build_model(v, d), road).metrics["seat_wrms"][0] ** 2
     ms = [evaluate(d, EpisodeConfig(road=ISO8608Road(a.road_class, a.speed, a=v.a, b=v.b, seed=s, n_components=300),
                                     duration=10.0)).metrics["seat_wrms"][0] ** 2 for s in range(12)]
     print(f"\nOne design, 12 road realisations: 10 s time-domain seat_wrms^2 = {np.mean(ms):.4g} +- "

@@ -74,7 +74,7 @@ from susp_ros.core.evaluate import EpisodeConfig, evaluate
 from susp_ros.core.params import PAPER_DESIGNS
 for par in (True, False):
     evaluate(list(PAPER_DESIGNS.values()), EpisodeConfig(duration=1.0), parallel=par)
-from susp_ros.core.frequency import spectral_metrics
+from susp_ros.core.spectral_comfort import spectral_metrics
 from susp_ros.core.model import build_model
 from susp_ros.core.params import Vehicle
 from susp_ros.core.road import ISO8608Road

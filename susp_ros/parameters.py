@@ -44,7 +44,7 @@ __all__ = ["ParamSpec", "table", "NODES", "GRAPH_NODES", "node_specs", "node_key
 _CORE_PREFIXES = ("vehicle.", "design.", "lqr.", "road.")
 #: the nodes whose parameters are in the table, in the order the README lists them
 NODES: tuple[str, ...] = ("plant", "road_profile", "controller", "iso_metrics", "evaluator", "optimizer",
-                          "recorder", "player")
+                          "recorder", "player", "car_view")
 #: the four nodes of one episode graph
 GRAPH_NODES: tuple[str, ...] = NODES[:4]
 #: the design a plant starts with: the paper's GA passive optimum (Table 3)
@@ -198,7 +198,8 @@ def _road_rows() -> list[ParamSpec]:
             flag, help_ = "--speed", "vehicle speed over the road of road.type (road.<type>.speed) [m/s]"
         else:
             flag, help_ = "--road-param", ""
-        out.append(ParamSpec(p.name, p.default, p.description, choices=p.choices, nodes=("road_profile", "evaluator"),
+        out.append(ParamSpec(p.name, p.default, p.description, choices=p.choices,
+                             nodes=("road_profile", "evaluator", "car_view"),
                              flag=flag, commands=_EPISODE, cli_default=None, flag_help=help_))
     return out
 
@@ -209,7 +210,7 @@ def _car_rows() -> list[ParamSpec]:
     from .core.lqr import DEFAULT_LOG_WEIGHTS, WEIGHT_GROUPS
     from .core.params import DESIGN_BOUNDS, DESIGN_NAMES, PAPER_DESIGNS, Design, Vehicle
 
-    car = ("plant", "evaluator")
+    car = ("plant", "evaluator", "car_view")
     rows: list[ParamSpec] = []
     for k, val in Vehicle().as_dict().items():
         rule = RULES[f"vehicle.{k}"]
@@ -408,6 +409,24 @@ def _bag_rows() -> list[ParamSpec]:
     ]
 
 
+def _view_rows() -> list[ParamSpec]:
+    """The car_view node's drawing settings (its vehicle and road rows are the car's and the road's)."""
+    view = ("car_view",)
+    return [
+        ParamSpec("rate", 50.0, "marker arrays per second of sim time [Hz]", 0.1, 10000.0, positive=True,
+                  nodes=view),
+        ParamSpec("force_scale", 1e-4, "arrow length per newton of actuator force [m/N]", 0.0, 1.0, nodes=view),
+        ParamSpec("frame_id", "car", "frame of the markers, moving along the road with the car [-]", read_only=True,
+                  nodes=view),
+        ParamSpec("fixed_frame", "road", "fixed frame of /tf in which the car frame moves (x = speed t) [-]",
+                  read_only=True, nodes=view),
+        ParamSpec("road_behind", 15.0, "road drawn behind each wheel [m]", 0.0, 10000.0, nodes=view),
+        ParamSpec("road_ahead", 4.0, "road drawn ahead of each wheel, as far as received [m]", 0.0, 10000.0,
+                  nodes=view),
+        ParamSpec("road_stride", 20, "one road point per this many road samples [-]", 1, 100000, nodes=view),
+    ]
+
+
 def _rclpy_rows() -> list[ParamSpec]:
     return [
         # declared by rclpy for every node (rclpy/time_source.py, rclpy/type_description_service.py): a
@@ -422,11 +441,12 @@ def _rclpy_rows() -> list[ParamSpec]:
 #: the table in sections, each with the nodes owning some of its rows: a node builds only its own
 #: sections (the optimizer's and the bag nodes' import their modules' defaults)
 _SECTIONS: tuple[tuple[tuple[str, ...], Callable[[], list[ParamSpec]]], ...] = (
-    (("plant", "evaluator", "controller"), _car_rows),
-    (("road_profile", "evaluator"), _road_rows),
+    (("plant", "evaluator", "controller", "car_view"), _car_rows),
+    (("road_profile", "evaluator", "car_view"), _road_rows),
     (GRAPH_NODES + ("evaluator",), _node_rows),
     (("optimizer",), _optimizer_rows),
     (("recorder", "player"), _bag_rows),
+    (("car_view",), _view_rows),
     (NODES, _rclpy_rows),
 )
 

@@ -43,9 +43,8 @@ from ..topics import TOPIC_MARKERS, TOPIC_ROAD, TOPIC_STATE, VIEW_NODE
 from .base import SuspNode
 from .convert import stamp_to_sec
 from .lane import take_queued
-from .params import ParamSpec
+from .params import ParamSpec, node_specs
 from .runner import run_node
-from .schemas import ROAD_SPECS, VEHICLE_SPECS
 
 try:  # every ROS install has tf2_msgs; the PyPI wheels here do not
     from geometry_msgs.msg import TransformStamped
@@ -56,16 +55,7 @@ except ImportError:  # pragma: no cover - depends on the install
 __all__ = ["CarViewNode", "main", "SPECS", "scene_markers", "view_qos"]
 
 NODE = VIEW_NODE
-SPECS: list[ParamSpec] = VEHICLE_SPECS + ROAD_SPECS + [
-    ParamSpec("rate", 50.0, "marker arrays per second of sim time [Hz]", 0.1, 10000.0, positive=True),
-    ParamSpec("force_scale", 1e-4, "arrow length per newton of actuator force [m/N]", 0.0, 1.0),
-    ParamSpec("frame_id", "car", "frame of the markers, moving along the road with the car [-]", read_only=True),
-    ParamSpec("fixed_frame", "road", "fixed frame of /tf in which the car frame moves (x = speed t) [-]",
-              read_only=True),
-    ParamSpec("road_behind", 15.0, "road drawn behind each wheel [m]", 0.0, 10000.0),
-    ParamSpec("road_ahead", 4.0, "road drawn ahead of each wheel, as far as received [m]", 0.0, 10000.0),
-    ParamSpec("road_stride", 20, "one road point per this many road samples [-]", 1, 100000),
-]
+SPECS: list[ParamSpec] = node_specs(NODE)
 
 _COLORS = {"body": (0.25, 0.45, 0.85, 0.55), "seat": (0.95, 0.6, 0.1, 0.9), "wheel": (0.1, 0.1, 0.1, 0.9),
            "suspension": (0.2, 0.75, 0.3, 1.0), "tyre": (0.6, 0.6, 0.6, 1.0), "force": (0.9, 0.15, 0.15, 1.0),

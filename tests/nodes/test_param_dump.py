@@ -29,6 +29,7 @@ CASES: dict[str, tuple[list[str], str, Any]] = {
     "optimizer": (["-p", "backend_timeout:=600.0"], "seed", 7),
     "recorder": (["-p", "output_dir:={tmp}/bags"], "close_delay", 2.5),
     "player": (["-p", "bag:={tmp}/in.mcap", "-p", "delay:=600.0"], "wait_timeout", 3.0),
+    "car_view": ([], "force_scale", 2e-4),
 }
 
 

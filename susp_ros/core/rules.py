@@ -125,6 +125,16 @@ RULES: dict[str, Rule] = {
     "rate": Rule(100.0, 100000.0, unit="Hz", text="plant rate"),
     "controller_rate": Rule(1.0, 100000.0, unit="Hz", text="LQR update rate, dividing the plant rate"),
     "force_limit": _pos(1e12, "N", "actuator force limit"),
+    # the nonlinear car (core/nonlinear): every element off by default (stiffness 0, bandwidth 0, rate limit 0)
+    **{f"vehicle.{end}_stop_clearance_{ax}": Rule(0.0, 1.0, unit="m", text=f"{ax} {end} stop clearance from the "
+       "static ride height") for end in ("bump", "rebound") for ax in ("front", "rear")},
+    **{f"vehicle.{end}_stop_k_{ax}": Rule(0.0, 1e8, unit="N/m", text=f"{ax} {end} stop linear stiffness "
+       "(0 with k3 = 0: no stop)") for end in ("bump", "rebound") for ax in ("front", "rear")},
+    **{f"vehicle.{end}_stop_k3_{ax}": Rule(0.0, 1e14, unit="N/m^3", text=f"{ax} {end} stop cubic (progressive) "
+       "stiffness") for end in ("bump", "rebound") for ax in ("front", "rear")},
+    "vehicle.actuator_bandwidth_hz": Rule(0.0, 1e4, unit="Hz", text="actuator first-order lag bandwidth (0: ideal)"),
+    "vehicle.actuator_rate_limit": Rule(0.0, 1e12, unit="N/s", text="actuator force-rate limit (0: none; needs "
+                                        "a bandwidth)"),
 }
 
 

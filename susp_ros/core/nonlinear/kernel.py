@@ -1,0 +1,207 @@
+"""The compiled stepper of the nonlinear car (numba), imported by :mod:`.stepper` on first use.
+
+Per design (``prange``) and plant step, with the law's force held (zero-order hold at the controller
+rate, clipped to the force limit) and the road linear between samples::
+
+    z_lin  = Phi z + Bq0 Q[a] + Bq1 Q[b] + Gd u              (the exact linear step, as core.simulate.stepper)
+    N_a    = N(z, Q[a])                                      (the elements' corrections to the linear forces)
+    z_pred = z_lin + (Bn0 + Bn1) N_a                         (corrections held over the step)
+    z      = z_lin + Bn0 N_a + Bn1 N(z_pred, Q[b])           (corrections linear over the step)
+           = z_pred + Bn1 (N(z_pred, Q[b]) - N_a)
+
+an exponential integrator of second order (Cox & Matthews' ETD2RK; the linear part exact, the
+corrections with the first-order-hold weights of :func:`susp_ros.core.discretize.discretize`), over
+``ns`` substeps of each plant step.  With every element off, N is never evaluated and the step is
+the linear stepper's.  Importing this module imports numba; nothing else in the package does.
+"""
+from __future__ import annotations
+
+import types
+from collections.abc import Callable
+
+import numba
+import numpy as np
+
+__all__ = ["kernel"]
+
+_KERNELS: dict[bool, Callable[..., None]] = {}
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _curve(x, brk, sl, ic, nseg):  # pragma: no cover - compiled
+    """Piecewise linear curve: segment j = number of interior breakpoints <= x; ``sl[j] * x + ic[j]``."""
+    j = 0
+    while j < nseg - 1 and x >= brk[j]:
+        j += 1
+    return sl[j] * x + ic[j]
+
+
+@numba.njit(cache=True, nogil=True)
+def _corrections(z, qa, qd, u, p, susp_on, tyre_on, rate_on, Cs, Cv, iw, ivw, wgap, kt, ct, dmp_b, dmp_s, dmp_i,
+                 dmp_n, spr_b, spr_s, spr_i, spr_n, cscale, kscale, stops, tau, rlim, out):  # pragma: no cover
+    """The corrections N (suspension forces 4, tyre forces 4, actuator rates 4; those on) into ``out``."""
+    col = 0
+    if susp_on:
+        for i in range(4):
+            s = 0.0
+            v = 0.0
+            for j in range(16):
+                s += Cs[i, j] * z[j]
+                v += Cv[i, j] * z[j]
+            f = 0.0
+            if dmp_n[i] > 0:  # -c (h(v) - v)
+                f -= cscale[p, i] * (_curve(v, dmp_b[i], dmp_s[i], dmp_i[i], dmp_n[i]) - v)
+            if spr_n[i] > 0:  # -k (g(s) - s)
+                f -= kscale[p, i] * (_curve(s, spr_b[i], spr_s[i], spr_i[i], spr_n[i]) - s)
+            d = -s - stops[i, 0]  # bump: pushes the body up
+            if d > 0.0:
+                f += stops[i, 1] * d + stops[i, 2] * d * d * d
+            d = s - stops[i, 3]  # rebound: pulls the body down
+            if d > 0.0:
+                f -= stops[i, 4] * d + stops[i, 5] * d * d * d
+            out[col + i] = f
+        col += 4
+    if tyre_on:
+        for i in range(4):
+            d = z[iw[i]] - qa[i]
+            t = kt * (wgap[p, i] - d) - ct * (z[ivw[i]] - qd[i])  # contact force of the linear tyre
+            out[col + i] = -t if (d > wgap[p, i] or t < 0.0) else 0.0
+        col += 4
+    if rate_on:
+        for i in range(4):
+            fa = z[16 + i]
+            r = (u[i] - fa) / tau
+            out[col + i] = min(max(r, -rlim), rlim) - r
+
+
+def _block(  # noqa: C901 - the compiled loop nest, kept whole for numba
+        Phi, Bq0, Bq1, Gd, Bn0, Bn1, BnS, susp_on, tyre_on, rate_on, Cs, Cv, iw, ivw, wgap, kt, ct,
+        dmp_b, dmp_s, dmp_i, dmp_n, spr_b, spr_s, spr_i, spr_n, cscale, kscale, stops, tau, rlim, nfa,
+        kind, K, semi, Vb, Vw, cmd, every, limit, q, qd, ns, dt, k0, nb, z_all, u_all, gprev, stat,
+        X, F, Fc):  # pragma: no cover - compiled
+    """Samples ``k0 .. k0 + nb - 1`` of every design; state carried in ``z_all``, ``u_all``, ``gprev``, ``stat``.
+
+    Writes per sample k: the car's state ``X[p, :, j]``, the actuator force ``F[p, :, j]`` (delivered;
+    for the ideal actuator the force held over the step ending at k, as the linear stepper reports it)
+    and the suspension elements' correction forces ``Fc[p, :, j]`` (zero where linear).  ``stat[p, i]``
+    per wheel: time airborne (s, the gap interpolated linearly between samples), lift-offs, largest
+    gap (m), first lift-off time (s, NaN if none).
+    """
+    P, n, _ = Phi.shape
+    n1 = q.shape[0]
+    nn = Bn0.shape[2]
+    h = 1.0 / ns
+    for p in numba.prange(P):
+        z = z_all[p].copy()
+        u = u_all[p].copy()
+        zl = np.empty(n)
+        zp = np.empty(n)
+        Na = np.zeros(max(nn, 1))
+        Nb = np.zeros(max(nn, 1))
+        qa = np.empty(4)
+        qb = np.empty(4)
+        Ph, B0, B1, Gp = Phi[p], Bq0[p], Bq1[p], Gd[p]
+        N1, NS = Bn1[p], BnS[p]
+        for j in range(nb):
+            k = k0 + j
+            for i in range(16):
+                X[p, i, j] = z[i]
+            for i in range(4):
+                F[p, i, j] = z[16 + i] if nfa else u[i]
+            # contact: the gap of each wheel at sample k
+            for i in range(4):
+                g = z[iw[i]] - q[k, i] - wgap[p, i]
+                if k > 0:
+                    g0 = gprev[p, i]
+                    if g > 0.0 and g0 > 0.0:
+                        stat[p, i, 0] += dt
+                    elif g > 0.0 or g0 > 0.0:
+                        gp, gn = (g, g0) if g > 0.0 else (g0, g)
+                        stat[p, i, 0] += dt * gp / (gp - gn)
+                    if g > 0.0 and g0 <= 0.0:
+                        stat[p, i, 1] += 1.0
+                        if np.isnan(stat[p, i, 3]):
+                            stat[p, i, 3] = (k - 1) * dt + dt * (-g0) / (g - g0)
+                stat[p, i, 2] = max(stat[p, i, 2], g)
+                gprev[p, i] = g
+            if k + 1 >= n1:
+                if susp_on:
+                    _corrections(z, q[k], qd[k - 1], u, p, susp_on, False, False, Cs, Cv, iw, ivw, wgap, kt, ct,
+                                 dmp_b, dmp_s, dmp_i, dmp_n, spr_b, spr_s, spr_i, spr_n, cscale, kscale, stops,
+                                 tau, rlim, Na)
+                for i in range(4):
+                    Fc[p, i, j] = Na[i] if susp_on else 0.0
+                continue
+            if kind > 0 and k % every == 0:
+                for i in range(4):
+                    f = 0.0
+                    if kind == 1:
+                        for m in range(16):
+                            f -= K[p, i, m] * z[m]
+                    elif kind == 3:  # commanded forces given per sample (a controller elsewhere)
+                        f = cmd[p, k, i]
+                    else:  # semi_skyhook (core.control.ControlLaw.force)
+                        vb = 0.0
+                        vw = 0.0
+                        for m in range(16):
+                            vb += Vb[i, m] * z[m]
+                            vw += Vw[i, m] * z[m]
+                        v = vb - vw
+                        cmin, cmax = semi[p, 0], semi[p, 1]
+                        c = (-semi[p, 2] * vb) / -v if v != 0.0 else cmin
+                        c = min(max(c, cmin), cmax)
+                        f = -(c - cmin) * v
+                    u[i] = min(max(f, -limit), limit)
+            for s in range(ns):
+                for i in range(4):
+                    dq = q[k + 1, i] - q[k, i]
+                    qa[i] = q[k, i] if s == 0 else q[k, i] + dq * (s * h)
+                    qb[i] = q[k + 1, i] if s == ns - 1 else q[k, i] + dq * ((s + 1) * h)
+                if nn > 0:
+                    _corrections(z, qa, qd[k], u, p, susp_on, tyre_on, rate_on, Cs, Cv, iw, ivw, wgap, kt, ct,
+                                 dmp_b, dmp_s, dmp_i, dmp_n, spr_b, spr_s, spr_i, spr_n, cscale, kscale, stops,
+                                 tau, rlim, Na)
+                    if s == 0:
+                        for i in range(4):
+                            Fc[p, i, j] = Na[i] if susp_on else 0.0
+                for i in range(n):
+                    acc = 0.0
+                    for m in range(n):
+                        acc += Ph[i, m] * z[m]
+                    for m in range(4):
+                        acc += B0[i, m] * qa[m] + B1[i, m] * qb[m] + Gp[i, m] * u[m]
+                    zl[i] = acc
+                if nn == 0:
+                    for i in range(n):
+                        z[i] = zl[i]
+                    continue
+                for i in range(n):
+                    acc = zl[i]
+                    for m in range(nn):
+                        acc += NS[i, m] * Na[m]
+                    zp[i] = acc
+                _corrections(zp, qb, qd[k], u, p, susp_on, tyre_on, rate_on, Cs, Cv, iw, ivw, wgap, kt, ct,
+                             dmp_b, dmp_s, dmp_i, dmp_n, spr_b, spr_s, spr_i, spr_n, cscale, kscale, stops,
+                             tau, rlim, Nb)
+                for m in range(nn):
+                    Nb[m] -= Na[m]
+                for i in range(n):  # zl + N0 Na + N1 Nb = z_pred + N1 (Nb - Na), as N0 + N1 = NS
+                    acc = zp[i]
+                    for m in range(nn):
+                        acc += N1[i, m] * Nb[m]
+                    z[i] = acc
+            if nn == 0:
+                for i in range(4):
+                    Fc[p, i, j] = 0.0
+        z_all[p] = z
+        u_all[p] = u
+
+
+def kernel(parallel: bool) -> Callable[..., None]:
+    """The compiled block stepper (``cache=True``), threaded over designs or not."""
+    if parallel not in _KERNELS:
+        name = "_block_parallel" if parallel else "_block_serial"
+        fn = types.FunctionType(_block.__code__, _block.__globals__, name)
+        fn.__qualname__ = name
+        _KERNELS[parallel] = numba.njit(cache=True, nogil=True, parallel=parallel)(fn)
+    return _KERNELS[parallel]

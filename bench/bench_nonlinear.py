@@ -73,37 +73,43 @@ def main(argv: list[str] | None = None) -> None:
           f"{' '.join(f'{z:.2f}' for z in os.getloadavg())} (shared machine)")
     print(f"episode {a.duration:g} s at {fs:g} Hz, ISO 8608 class D at 20 m/s, every element on, skyhook, "
           f"limit {LIMIT:g} N\n")
-    print("| designs | stepper episodes/s | with metrics episodes/s | airborne wheels (share) |")
-    print("|---:|---:|---:|---:|")
-    best_full = 0.0
+    print("| designs | stepper episodes/s (wall) | per CPU-second | with metrics episodes/s (wall) | per CPU-second "
+          "| wheels that left the road |")
+    print("|---:|---:|---:|---:|---:|---:|")
+    best_full = best_cpu = 0.0
     for s in (int(z) for z in a.sizes.split(",")):
         m = build_model(v, x[:s])
         law = make_law("skyhook", v, s)
-        ts, tf = [], []
+        ts, tf, cs, cf = [], [], [], []
         for _ in range(a.repeats):
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             car = NonlinearCar(m, OPTIONS, dt)
-            nonlinear_response(car, q, lambda *b: None, law, limit=LIMIT)
+            nonlinear_response(car, q, lambda *b: None, law, limit=LIMIT, parallel=s > 1)
             ts.append(time.perf_counter() - t0)
-            t0 = time.perf_counter()
+            cs.append(time.process_time() - c0)
+            t0, c0 = time.perf_counter(), time.process_time()
             car = NonlinearCar(m, OPTIONS, dt)
-            acc, contact = nonlinear_metrics(car, q, law, limit=LIMIT)
+            acc, contact = nonlinear_metrics(car, q, law, limit=LIMIT, parallel=s > 1)
             acc.result(m)
             tf.append(time.perf_counter() - t0)
+            cf.append(time.process_time() - c0)
         best_full = max(best_full, s / min(tf))
-        print(f"| {s} | {s / min(ts):.1f} | {s / min(tf):.1f} | {np.mean(contact.liftoffs > 0):.2f} |")
+        best_cpu = max(best_cpu, s / min(cf))
+        print(f"| {s} | {s / min(ts):.1f} | {s / min(cs):.1f} | {s / min(tf):.1f} | {s / min(cf):.1f} "
+              f"| {np.mean(contact.liftoffs > 0):.2f} |")
+    print("\n(CPU-seconds of this process, every thread: two idle cores give at most twice the per-CPU-second rate)")
     import nl_oracle
 
     nb = int(round(a.baseline_s * fs))
     d = Design(*x[0])
     law1 = make_law("skyhook", v, 1)
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     _, _, _, _, events = nl_oracle.simulate(nl_oracle.Car.of(v, d, OPTIONS), q[:nb + 1], dt, K=law1.K[0],
                                             limit=LIMIT)
-    tb = (time.perf_counter() - t0) * a.duration / a.baseline_s
+    tb = (time.process_time() - t0) * a.duration / a.baseline_s  # one thread: CPU time
     print(f"\nbaseline (solve_ivp DOP853 with events, {len(events)} switches in {a.baseline_s:g} s): "
-          f"{1.0 / tb:.4f} episodes/s ({tb:.0f} s per {a.duration:g} s episode, scaled from {a.baseline_s:g} s); "
-          f"compiled stepper with metrics / baseline = {best_full * tb:.0f}x")
+          f"{1.0 / tb:.4f} episodes per CPU-second ({tb:.0f} CPU-s per {a.duration:g} s episode, scaled from "
+          f"{a.baseline_s:g} s); compiled stepper with metrics per CPU-second / baseline = {best_cpu * tb:.0f}x")
 
 
 if __name__ == "__main__":

@@ -84,6 +84,22 @@ def test_every_element_off_is_the_linear_stepper_to_round_off(active):
     assert contact.liftoffs[:, 0].min() >= 1 and np.isfinite(contact.first_liftoff_t[:, 0]).all()
 
 
+def test_semi_skyhook_in_the_compiled_stepper_is_the_control_modules_law():
+    """The one nonlinear law, computed inside the kernel, against ControlLaw.force through the numpy stepper."""
+    v = Vehicle()
+    law = make_law("semi_skyhook", v, 2, {"c_min": 900.0, "c_max": 5000.0, "c_sky": 6000.0})
+    m = build_model(v, law.plant_designs(np.array([GA_P.as_array(), GA_A.as_array()])))
+    q = bump_road(1.5)
+    ctrl = Controller(every=2, limit=400.0, law=law.force)
+    ref = list(stepper_response(discretize_model(m, DT), q, ctrl))
+    Xl = np.concatenate([b[1] for b in ref], axis=2)
+    Fl = np.concatenate([b[2] for b in ref], axis=2)
+    got, _ = collect(NonlinearCar(m, CarOptions(), DT), q, law, every=2, limit=400.0)
+    assert np.abs(got["X"] - Xl).max() <= 1e-12 * np.abs(Xl).max()
+    assert np.abs(got["F"] - Fl).max() <= 1e-9 * np.abs(Fl).max()
+    assert np.abs(Fl).max() == 400.0 and np.isfinite(Fl).all()
+
+
 def test_a_linear_curve_file_is_the_linear_coefficients_bit_for_bit(tmp_path):
     f = tmp_path / "linear.csv"
     f.write_text("velocity_m_s,force_per_coefficient\n-2.5,-2.5\n-0.3,-0.3\n0,0\n0.1,0.1\n# comment\n3,3\n")

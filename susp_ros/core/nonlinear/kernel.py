@@ -36,7 +36,7 @@ def _curve(x, brk, sl, ic, nseg):  # pragma: no cover - compiled
     return sl[j] * x + ic[j]
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, inline="always")
 def _corrections(z, qa, qd, u, p, susp_on, tyre_on, rate_on, Cs, Cv, iw, ivw, wgap, kt, ct, dmp_b, dmp_s, dmp_i,
                  dmp_n, spr_b, spr_s, spr_i, spr_n, cscale, kscale, stops, tau, rlim, out):  # pragma: no cover
     """The corrections N (suspension forces 4, tyre forces 4, actuator rates 4; those on) into ``out``."""
@@ -75,11 +75,14 @@ def _corrections(z, qa, qd, u, p, susp_on, tyre_on, rate_on, Cs, Cv, iw, ivw, wg
 
 
 def _block(  # noqa: C901 - the compiled loop nest, kept whole for numba
-        Phi, Bq0, Bq1, Gd, Bn0, Bn1, BnS, susp_on, tyre_on, rate_on, Cs, Cv, iw, ivw, wgap, kt, ct,
+        Phi, Bq0, Bq1, Gd, Bn1, BnS, susp_on, tyre_on, rate_on, Cs, Cv, iw, ivw, wgap, kt, ct,
         dmp_b, dmp_s, dmp_i, dmp_n, spr_b, spr_s, spr_i, spr_n, cscale, kscale, stops, tau, rlim, nfa,
         kind, K, semi, Vb, Vw, cmd, every, limit, q, qd, ns, dt, k0, nb, z_all, u_all, gprev, stat,
         X, F, Fc):  # pragma: no cover - compiled
     """Samples ``k0 .. k0 + nb - 1`` of every design; state carried in ``z_all``, ``u_all``, ``gprev``, ``stat``.
+
+    Every matrix is given transposed, (P, inputs, n): ``Phi[p].T``, ``Bq0[p].T`` ... ``Bn1[p].T``,
+    ``BnS[p].T`` (with ``BnS = Bn0 + Bn1``).
 
     Writes per sample k: the car's state ``X[p, :, j]``, the actuator force ``F[p, :, j]`` (delivered;
     for the ideal actuator the force held over the step ending at k, as the linear stepper reports it)
@@ -89,7 +92,7 @@ def _block(  # noqa: C901 - the compiled loop nest, kept whole for numba
     """
     P, n, _ = Phi.shape
     n1 = q.shape[0]
-    nn = Bn0.shape[2]
+    nn = Bn1.shape[1]
     h = 1.0 / ns
     for p in numba.prange(P):
         z = z_all[p].copy()
@@ -164,32 +167,39 @@ def _block(  # noqa: C901 - the compiled loop nest, kept whole for numba
                     if s == 0:
                         for i in range(4):
                             Fc[p, i, j] = Na[i] if susp_on else 0.0
+                # the matrices come transposed (input-major), so each inner loop is an axpy over the states
+                # (vectorised), every state summed in the order of a row-by-column product
                 for i in range(n):
-                    acc = 0.0
-                    for m in range(n):
-                        acc += Ph[i, m] * z[m]
-                    for m in range(4):
-                        acc += B0[i, m] * qa[m] + B1[i, m] * qb[m] + Gp[i, m] * u[m]
-                    zl[i] = acc
+                    zl[i] = 0.0
+                for m in range(n):
+                    zm = z[m]
+                    for i in range(n):
+                        zl[i] += Ph[m, i] * zm
+                for m in range(4):
+                    a, b, c = qa[m], qb[m], u[m]
+                    for i in range(n):
+                        zl[i] += B0[m, i] * a + B1[m, i] * b + Gp[m, i] * c
                 if nn == 0:
                     for i in range(n):
                         z[i] = zl[i]
                     continue
                 for i in range(n):
-                    acc = zl[i]
-                    for m in range(nn):
-                        acc += NS[i, m] * Na[m]
-                    zp[i] = acc
+                    zp[i] = zl[i]
+                for m in range(nn):
+                    a = Na[m]
+                    for i in range(n):
+                        zp[i] += NS[m, i] * a
                 _corrections(zp, qb, qd[k], u, p, susp_on, tyre_on, rate_on, Cs, Cv, iw, ivw, wgap, kt, ct,
                              dmp_b, dmp_s, dmp_i, dmp_n, spr_b, spr_s, spr_i, spr_n, cscale, kscale, stops,
                              tau, rlim, Nb)
                 for m in range(nn):
                     Nb[m] -= Na[m]
                 for i in range(n):  # zl + N0 Na + N1 Nb = z_pred + N1 (Nb - Na), as N0 + N1 = NS
-                    acc = zp[i]
-                    for m in range(nn):
-                        acc += N1[i, m] * Nb[m]
-                    z[i] = acc
+                    z[i] = zp[i]
+                for m in range(nn):
+                    a = Nb[m]
+                    for i in range(n):
+                        z[i] += N1[m, i] * a
             if nn == 0:
                 for i in range(4):
                     Fc[p, i, j] = 0.0

@@ -209,9 +209,10 @@ def nonlinear_response(car: NonlinearCar, q: np.ndarray, on_block: Callable[[int
     run = kernel(bool(parallel))
     lim = np.inf if limit is None else float(limit)
     o = car
+    T = [np.ascontiguousarray(a.transpose(0, 2, 1)) for a in (o.Phi, o.Bq0, o.Bq1, o.Gd, o.Bn1, o.BnS)]
     for k0 in range(0, n1, b):
         nb = min(b, n1 - k0)
-        run(o.Phi, o.Bq0, o.Bq1, o.Gd, o.Bn0, o.Bn1, o.BnS, o.susp_on, o.tyre_on, o.rate_on, o.Cs, o.Cv, o.iw,
+        run(*T, o.susp_on, o.tyre_on, o.rate_on, o.Cs, o.Cv, o.iw,
             o.ivw, o.wgap, float(o.model.vehicle.kt), float(o.model.vehicle.ct), *o.damper, *o.spring, o.cscale,
             o.kscale, o.stops, float(o.tau), float(o.rlim), o.nfa, kind, K, semi, Vb, Vw, cmd, int(every), lim, q, qd,
             o.substeps, o.dt, k0, nb, z, u, gprev, stat, X, F, Fc)
@@ -225,7 +226,8 @@ def corrected_outputs(Cx: np.ndarray, Dq: np.ndarray, Df: np.ndarray, force_rows
     """The output equation with the suspension elements' forces: ``y = Cx x + Dq Q + Df F + Df' Fc``.
 
     ``Df'`` is ``Df`` without its force rows (which report the actuator's force ``F`` alone): the
-    elements' forces act where the actuator's do (body and wheel accelerations).
+    elements' forces act where the actuator's do (body and wheel accelerations).  Shapes as
+    :func:`~susp_ros.core.model.outputs` takes them.
     """
     y = outputs(Cx, Dq, Df, X, q, F)
     if np.any(Fc):

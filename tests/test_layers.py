@@ -31,7 +31,7 @@ CORE_RANK = {
     "params": 1, "iso2631": 1, "road": 1, "discretize": 1,
     "model": 2,
     "control": 3, "lqr": 3, "metrics": 3, "scene": 3,
-    "simulate": 4, "frequency": 4,
+    "simulate": 4, "frequency": 4, "nonlinear": 4,
     "spectral_comfort": 5,
     "plan": 6,
     "evaluate": 7,

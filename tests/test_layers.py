@@ -3,8 +3,8 @@
 Read from the source with ``ast`` (every import, inside functions too), so a
 lazy import cannot hide a cycle.  Layers, lowest first: the names and
 environment modules (``errors``, ``topics``, ``rosenv``, ``dds``), ``core``,
-``config`` / ``optim``, ``bag``, ``nodes``, then ``graph`` and the reports,
-then ``commands`` and ``cli``.
+``config`` / ``optim`` / ``episode`` (the episode's protocols, no ROS), ``bag``,
+``nodes``, then ``graph`` and the reports, then ``commands`` and ``cli``.
 """
 from __future__ import annotations
 
@@ -18,7 +18,7 @@ ROOT = Path(__file__).resolve().parent.parent / "susp_ros"
 #: rank of each part of the package: a module may import only parts of lower or equal rank
 RANK = {
     "susp_ros": 0, "errors": 0, "topics": 0, "rosenv": 1, "dds": 1,
-    "core": 2, "config": 3, "optim": 3, "bag": 4, "nodes": 5,
+    "core": 2, "config": 3, "optim": 3, "episode": 3, "bag": 4, "nodes": 5,
     "graph": 6, "netns": 6, "plots": 6, "report": 6, "report_frequency": 6,
     "commands": 7, "cli": 7,
 }

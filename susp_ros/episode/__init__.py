@@ -1,0 +1,22 @@
+"""The protocols of an episode without ROS: plain state machines with time injected, adapted by the nodes."""
+from __future__ import annotations
+
+from .lockstep import (
+    AwaitReaders,
+    CallReset,
+    Done,
+    EpisodeSettings,
+    Fail,
+    LockstepEpisode,
+    LockstepPlant,
+    Phase,
+    PublishClock,
+    PublishFeedback,
+    PublishState,
+    StepsDone,
+    Warn,
+    build_plant,
+)
+
+__all__ = ["AwaitReaders", "CallReset", "Done", "EpisodeSettings", "Fail", "LockstepEpisode", "LockstepPlant",
+           "Phase", "PublishClock", "PublishFeedback", "PublishState", "StepsDone", "Warn", "build_plant"]

@@ -16,7 +16,9 @@ from .lockstep import (
     StepsDone,
     Warn,
     build_plant,
+    goal_error,
 )
 
 __all__ = ["AwaitReaders", "CallReset", "Done", "EpisodeSettings", "Fail", "LockstepEpisode", "LockstepPlant",
-           "Phase", "PublishClock", "PublishFeedback", "PublishState", "StepsDone", "Warn", "build_plant"]
+           "Phase", "PublishClock", "PublishFeedback", "PublishState", "StepsDone", "Warn", "build_plant",
+           "goal_error"]

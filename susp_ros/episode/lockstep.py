@@ -41,7 +41,8 @@ list of actions to carry out in order; after :class:`Fail` or :class:`Done`
 from __future__ import annotations
 
 import enum
-from collections.abc import Sequence
+import math
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, Protocol
 
@@ -56,7 +57,7 @@ from ..topics import reset_service_name
 
 __all__ = ["Phase", "EpisodeSettings", "PlantStepper", "LockstepPlant", "build_plant", "LockstepEpisode",
            "CallReset", "AwaitReaders", "PublishClock", "PublishState", "PublishFeedback", "Warn", "StepsDone",
-           "Fail", "Done", "CONTROLLER"]
+           "Fail", "Done", "CONTROLLER", "goal_error"]
 
 #: the node whose reset answer carries ``command_every`` (and which a passive episode may do without)
 CONTROLLER = "controller"
@@ -207,6 +208,24 @@ class EpisodeSettings:
     @property
     def n_steps(self) -> int:
         return int(round(self.duration * self.rate))
+
+    @classmethod
+    def from_params(cls, p: Mapping[str, Any], episode_id: int, duration: float,
+                    reset_nodes: Sequence[str]) -> EpisodeSettings:
+        """The settings from the plant's parameter values by name; ``duration`` 0: the ``duration`` parameter."""
+        return cls(episode_id=int(episode_id), duration=float(duration) or float(p["duration"]),
+                   rate=float(p["rate"]), mode=str(p["mode"]), lockstep=bool(p["lockstep"]),
+                   realtime=bool(p["realtime"]), rate_factor=float(p["rate_factor"]),
+                   input_timeout=float(p["input_timeout"]), reset_timeout=float(p["reset_timeout"]),
+                   result_timeout=float(p["result_timeout"]), clock_period=float(p["clock_period"]),
+                   feedback_period=float(p["feedback_period"]), reset_nodes=tuple(reset_nodes))
+
+
+def goal_error(duration: float) -> str | None:
+    """Why an episode goal of ``duration`` [s] is refused, or None (0: the plant's ``duration`` parameter)."""
+    if duration >= 0 and math.isfinite(duration):
+        return None
+    return f"duration {duration} must be a finite number >= 0 s (0: the plant's duration parameter)"
 
 
 def _finite(values: Any) -> np.ndarray | None:
@@ -380,7 +399,7 @@ class LockstepEpisode:
         """The client asked to cancel the goal."""
         return self._fail("cancelled by the client", cancelled=True)
 
-    def shutdown(self, now: float, reason: str) -> list[Action]:
+    def shutdown(self, reason: str, now: float) -> list[Action]:
         """The plant is stopping (a signal): the episode ends now, saying ``reason``."""
         return self._fail(reason)
 

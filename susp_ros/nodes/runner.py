@@ -13,6 +13,7 @@ import rclpy
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
 
 from ..errors import SuspError
 from ..rosenv import discovery_defaults
@@ -27,6 +28,9 @@ def run_node(factory: Callable[[], Node], specs: Iterable[ParamSpec], node_name:
     """Standard main(): validate params files, init, spin, clean shutdown (exit 0 on SIGINT/SIGTERM).
 
     ``spin(node) -> exit code`` replaces the default ``rclpy.spin`` for nodes that end by themselves.
+    A node class with ``drain_on_stop(signum) -> bool`` is asked first at SIGINT / SIGTERM: True, it owes
+    an answer (a goal's result) and shuts its context down itself once it is given (rclpy's own signal
+    handler, which shuts the context down at once, is then not installed).
     A start-up error is one line ``<prog>: error: ...`` on stderr (``prog`` defaults to ``node_name``)
     and exit code 2.
     """
@@ -39,11 +43,15 @@ def run_node(factory: Callable[[], Node], specs: Iterable[ParamSpec], node_name:
         return 2
     discovery_defaults(os.environ)
     stop = _StopSignals()
-    rclpy.init(args=argv)  # rclpy's handlers chain to the ones _StopSignals installed
+    drains = callable(getattr(factory, "drain_on_stop", None))
+    # rclpy's handlers chain to the ones _StopSignals installed
+    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO if drains else None)
     node = None
     code = 0
     try:
         node = factory()
+        if drains:
+            stop.drain = node.drain_on_stop  # type: ignore[attr-defined]
         if spin is not None:
             code = spin(node)
         elif executor_factory is None:
@@ -89,6 +97,7 @@ class _StopSignals:
 
     def __init__(self) -> None:
         self.received = False
+        self.drain: Callable[[int], bool] | None = None
         if threading.current_thread() is not threading.main_thread():
             return  # signal handlers can only be set in the main thread (in-process tests)
         for sig in (signal.SIGINT, signal.SIGTERM):
@@ -97,6 +106,8 @@ class _StopSignals:
     def _handle(self, signum: int, frame: Any) -> None:
         first = not self.received
         self.received = True
+        if self.drain is not None and self.drain(signum):
+            return  # the node answers what it owes, then shuts its context down
         if first:
             raise KeyboardInterrupt
 

@@ -36,6 +36,7 @@ from susp_ros.episode import (
     StepsDone,
     Warn,
     build_plant,
+    goal_error,
 )
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -381,10 +382,10 @@ def test_cancel_and_shutdown_end_the_episode_in_every_phase(phase):
         if how == "cancel":
             assert ep.cancel(1.0) == [Fail("cancelled by the client", steps, pytest.approx(steps / 1000), True)]
         else:
-            assert ep.shutdown(1.0, "the plant was stopped by SIGINT during the episode") == [
+            assert ep.shutdown("the plant was stopped by SIGINT during the episode", 1.0) == [
                 Fail("the plant was stopped by SIGINT during the episode", steps, pytest.approx(steps / 1000))]
         assert ep.phase is Phase.OVER
-        assert ep.cancel(2.0) == [] and ep.shutdown(2.0, "again") == [] and ep.result(7, "late", 2.0) == []
+        assert ep.cancel(2.0) == [] and ep.shutdown("again", 2.0) == [] and ep.result(7, "late", 2.0) == []
 
 
 def test_zero_duration_episode_is_state_0_only():
@@ -402,3 +403,22 @@ def test_the_machine_imports_no_ros():
     p = subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=dict(os.environ, PYTHONPATH=str(ROOT)),
                        capture_output=True, text=True, timeout=120)
     assert p.returncode == 0 and p.stdout.startswith("ok"), p.stderr
+
+
+def test_settings_from_the_plants_parameters():
+    p = {"duration": 10.0, "rate": 500, "mode": "active", "lockstep": True, "realtime": False, "rate_factor": 2,
+         "input_timeout": 1, "reset_timeout": 3, "result_timeout": 4, "clock_period": 0.01, "feedback_period": 0.5,
+         "flush_timeout": 1.0, "design.kf": 1.0}
+    s = EpisodeSettings.from_params(p, 3, 0.0, ["road_profile"])
+    assert (s.episode_id, s.duration, s.rate, s.n_steps, s.mode, s.rate_factor, s.reset_nodes) == (
+        3, 10.0, 500.0, 5000, "active", 2.0, ("road_profile",))
+    assert EpisodeSettings.from_params(p, 3, 0.25, []).n_steps == 125  # a goal's duration wins over the parameter
+
+
+@pytest.mark.parametrize("duration,ok", [(0.0, True), (2.5, True), (-1.0, False), (float("nan"), False),
+                                         (float("inf"), False)])
+def test_goal_error_names_the_bad_duration(duration, ok):
+    why = goal_error(duration)
+    assert (why is None) == ok
+    if not ok:
+        assert f"duration {duration}" in why and ">= 0 s" in why

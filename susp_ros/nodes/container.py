@@ -49,6 +49,10 @@ class _Composed:
         for cls, _specs in (_classes()[n] for n in COMPOSED):
             self.nodes.append(cls())
 
+    def drain_on_stop(self, signum: int) -> bool:
+        """SIGINT / SIGTERM: the plant's goal is answered first (:func:`~susp_ros.nodes.runner.run_node`)."""
+        return any([n.drain_on_stop(signum) for n in self.nodes if hasattr(n, "drain_on_stop")])
+
     def destroy_node(self) -> None:
         for node in reversed(self.nodes):
             with contextlib.suppress(Exception):  # already shutting down

@@ -41,19 +41,20 @@ def _log(d: Path, name: str = "plant") -> str:
 def _stopped_result(g: Any, handle: Any, sig: signal.Signals) -> tuple[Any, int | None]:
     """Signal the plant; its result (within 10 s) and exit code."""
     rfut = handle.get_result_async()
-    plant = g.procs["plant"]
+    plant = g.procs.get("plant") or g.procs["graph_container"]
     os.kill(plant.pid, sig)
     _spin_until(g, rfut.done, 10.0, f"the goal's result after {sig.name}")
     return rfut.result(), plant.proc.wait(timeout=10.0)
 
 
-@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=lambda s: s.name)
-def test_signal_mid_episode_aborts_the_goal_with_the_reason(tmp_path, sig):
+@pytest.mark.parametrize("sig,composed", [(signal.SIGINT, False), (signal.SIGTERM, False), (signal.SIGINT, True)],
+                         ids=["SIGINT", "SIGTERM", "SIGINT-composed"])
+def test_signal_mid_episode_aborts_the_goal_with_the_reason(tmp_path, sig, composed):
     from action_msgs.msg import GoalStatus
 
     from susp_ros.graph import Graph
 
-    with Graph(log_dir=tmp_path) as g:
+    with Graph(log_dir=tmp_path, composed=composed) as g:
         g.set_design(PAPER_DESIGNS["paper-ga-active"], "active")
         seen: list[float] = []
         handle = _send(g, 41, 10.0, seen)
@@ -66,8 +67,9 @@ def test_signal_mid_episode_aborts_the_goal_with_the_reason(tmp_path, sig):
     assert r.message == f"the plant was stopped by {sig.name} mid-episode", r.message
     assert r.success is False and r.feasible is False and r.episode_id == 41
     assert 0 < r.steps < 10000
-    assert code == 0, _log(tmp_path)
-    assert "Traceback" not in _log(tmp_path)
+    log = _log(tmp_path, "graph_container" if composed else "plant")
+    assert code == 0, log
+    assert "Traceback" not in log
 
 
 def test_signal_during_the_reset_aborts_the_goal_too(tmp_path):

@@ -128,7 +128,7 @@ def machine_step(steps: int) -> float:
     from susp_ros.core.params import PAPER_DESIGNS
     from susp_ros.core.road import sample_road
     from susp_ros.core.simulate import Controller
-    from susp_ros.episode import EpisodeSettings, LockstepEpisode, PublishState, build_plant
+    from susp_ros.episode import EpisodeSettings, LockstepEpisode, PublishState, ResetAnswer, build_plant
 
     d, cfg = PAPER_DESIGNS["paper-ga-active"], EpisodeConfig(mode="active")
     model = build_model(cfg.vehicle, [d])
@@ -139,7 +139,7 @@ def machine_step(steps: int) -> float:
                          EpisodeSettings(episode_id=1, duration=duration, rate=1000.0, mode="active"))
     ep.begin(0.0)
     for n in ep.s.reset_nodes:
-        ep.reset_answered(n, 0.0, True, "", 1)
+        ep.reset_answered(n, ResetAnswer(True, "", 1), 0.0)
     pending = ep.readers_ready(0.0)
     t0 = time.perf_counter()
     for k in range(len(q)):

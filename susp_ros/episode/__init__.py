@@ -13,6 +13,7 @@ from .lockstep import (
     PublishClock,
     PublishFeedback,
     PublishState,
+    ResetAnswer,
     StepsDone,
     Warn,
     build_plant,
@@ -20,5 +21,5 @@ from .lockstep import (
 )
 
 __all__ = ["AwaitReaders", "CallReset", "Done", "EpisodeSettings", "Fail", "LockstepEpisode", "LockstepPlant",
-           "Phase", "PublishClock", "PublishFeedback", "PublishState", "StepsDone", "Warn", "build_plant",
-           "goal_error"]
+           "Phase", "PublishClock", "PublishFeedback", "PublishState", "ResetAnswer", "StepsDone", "Warn",
+           "build_plant", "goal_error"]

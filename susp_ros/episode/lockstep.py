@@ -55,7 +55,8 @@ from ..core.params import Design, Vehicle
 from ..core.simulate import Stepper
 from ..topics import reset_service_name
 
-__all__ = ["Phase", "EpisodeSettings", "PlantStepper", "LockstepPlant", "build_plant", "LockstepEpisode",
+__all__ = ["Phase", "EpisodeSettings", "ResetReply", "ResetAnswer", "PlantStepper", "LockstepPlant", "build_plant",
+           "LockstepEpisode",
            "CallReset", "AwaitReaders", "PublishClock", "PublishState", "PublishFeedback", "Warn", "StepsDone",
            "Fail", "Done", "CONTROLLER", "goal_error"]
 
@@ -72,6 +73,24 @@ class Phase(enum.Enum):
     FLUSH = "flush"
     RESULT = "result"
     OVER = "over"
+
+
+# ------------------------------------------------------------------- events
+class ResetReply(Protocol):
+    """What the machine reads of a node's answer to its reset (``susp_interfaces/srv/ResetEpisode``'s response)."""
+
+    success: bool
+    message: str
+    command_every: int
+
+
+@dataclass(frozen=True)
+class ResetAnswer:
+    """A :class:`ResetReply` in plain Python."""
+
+    success: bool
+    message: str = ""
+    command_every: int = 0  #: controller only: plant steps between two actuator commands [-]
 
 
 # ------------------------------------------------------------------ actions
@@ -295,15 +314,14 @@ class LockstepEpisode:
             return self._next_node(now)  # passive episodes need no controller
         return []
 
-    def reset_answered(self, node: str, now: float, success: bool, message: str = "",
-                       command_every: int = 0) -> list[Action]:
-        """``node`` answered a reset (any attempt of it: a reset is idempotent)."""
-        if self.phase is not Phase.RESET or node != self._node():
+    def reset_answered(self, node: str, answer: ResetReply | None, now: float) -> list[Action]:
+        """``node`` answered a reset (any attempt of it: a reset is idempotent; None: no answer after all)."""
+        if self.phase is not Phase.RESET or node != self._node() or answer is None:
             return []
-        if not success:
-            return self._fail(f"node {node!r} refused the reset: {message}")
+        if not answer.success:
+            return self._fail(f"node {node!r} refused the reset: {answer.message}")
         if node == CONTROLLER:
-            self.command_every = max(1, int(command_every))
+            self.command_every = max(1, int(answer.command_every))
         return self._next_node(now)
 
     def _reset_tick(self, now: float) -> list[Action]:

@@ -94,6 +94,17 @@ class PlantNode(SuspNode):
 
     async def execute_callback(self, goal_handle: Any) -> RunEpisode.Result:
         self._goal = goal_handle
+        try:
+            return await self._execute(goal_handle)
+        finally:  # the goal is answered (also if this raised: rclpy aborts it); a stopping node then ends
+            with self._lock:
+                self._goal, self._ep, self._matching, pace, self._pace = None, None, None, self._pace, None
+                if pace is not None:
+                    self.destroy_timer(pace)
+            if self._stopping:  # the result goes out in the executor's next turns
+                self.create_timer(0.1, self.context.try_shutdown, clock=self._steady)
+
+    async def _execute(self, goal_handle: Any) -> RunEpisode.Result:
         p, design, result = self.snapshot(), self.design(), RunEpisode.Result()
         s = episode.EpisodeSettings.from_params(p, goal_handle.request.episode_id, goal_handle.request.duration,
                                                 tuple(self._reset_clients))
@@ -111,18 +122,12 @@ class PlantNode(SuspNode):
                 self._flush_timeout = float(p["flush_timeout"])  # for the flush at the end of the steps
                 self._write(ep.begin(time.monotonic()))
             await self._wake
-            with self._lock:
-                self._ep, self._matching, out, pace, self._pace = None, None, self._outcome, self._pace, None
-                if pace is not None:
-                    self.destroy_timer(pace)
+            out = self._outcome
         done = isinstance(out, episode.Done)
         result.result = out.result if done else failed_result(out.reason, s.mode, design, s.episode_id, out.t_end,
                                                               s.duration, out.steps)
         (goal_handle.succeed if done else goal_handle.canceled if goal_handle.is_cancel_requested
          else goal_handle.abort)()
-        self._goal = None
-        if self._stopping:  # the result goes out in the executor's next turns; then the node ends
-            self.create_timer(0.1, self.context.try_shutdown, clock=self._steady)
         return result
 
     def _write(self, actions: list[Any]) -> None:
@@ -138,14 +143,12 @@ class PlantNode(SuspNode):
                 self._goal.publish_feedback(RunEpisode.Feedback(progress=a.progress, sim_time=a.sim_time, step=a.step))
             elif isinstance(a, episode.CallReset):
                 self._call_reset(a.node)
-            elif isinstance(a, episode.AwaitReaders):
-                # a subscriber that joined just before the episode (recorder, topic echo) gets every sample
+            elif isinstance(a, episode.AwaitReaders):  # a subscriber that joined just before gets every sample
                 self._matching = MatchWait(self, self._pubs, 3.0)
                 self._readers()
             elif isinstance(a, episode.Warn):
                 self.warn_throttled(a.key, a.text)
-            elif isinstance(a, episode.StepsDone):
-                # every matched reader (recorder, topic echo) has the episode before it is reported done
+            elif isinstance(a, episode.StepsDone):  # every matched reader has the episode before it is done
                 flush(self, self._pubs, self._flush_timeout, f"episode {self._id}: ")
                 self._write(self._ep.flushed(time.monotonic()))
             else:  # Fail or Done: the goal's coroutine goes on
@@ -158,16 +161,12 @@ class PlantNode(SuspNode):
         ep, client = self._ep, self._reset_clients[node]
         if not client.service_is_ready():
             return self._write(ep.reset_unavailable(node, time.monotonic()))
-        client.call_async(self._req).add_done_callback(lambda f: self._reset_answered(ep, node, f))
+        client.call_async(self._req).add_done_callback(  # a ResetReply; to this episode only
+            lambda f: f.exception() is None and self._event("reset_answered", node, f.result(), ep=ep))
 
-    def _reset_answered(self, ep: Any, node: str, fut: Future) -> None:
+    def _event(self, name: str, *args: Any, ep: Any = None) -> None:
         with self._lock:
-            if ep is self._ep and fut.exception() is None and (r := fut.result()) is not None:
-                self._write(ep.reset_answered(node, time.monotonic(), bool(r.success), r.message, int(r.command_every)))
-
-    def _event(self, name: str, *args: Any) -> None:
-        with self._lock:
-            if self._ep is not None:
+            if self._ep is not None and ep in (None, self._ep):
                 self._write(getattr(self._ep, name)(*args, time.monotonic()))
 
     def _readers(self) -> None:  # step 0 once the publishers matched (looked at again at every tick, <= 3 s)

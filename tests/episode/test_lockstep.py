@@ -33,6 +33,7 @@ from susp_ros.episode import (
     PublishClock,
     PublishFeedback,
     PublishState,
+    ResetAnswer,
     StepsDone,
     Warn,
     build_plant,
@@ -55,7 +56,7 @@ def started(ep: LockstepEpisode, now: float = 0.0, command_every: int = 1) -> li
     acts = ep.begin(now)
     for name in ep.s.reset_nodes:
         assert acts == [CallReset(name)]
-        acts = ep.reset_answered(name, now, True, "", command_every)
+        acts = ep.reset_answered(name, ResetAnswer(True, "", command_every), now)
     assert acts == [AwaitReaders()]
     return ep.readers_ready(now)
 
@@ -183,7 +184,7 @@ def test_not_lockstep_holds_a_missing_command():
     for k in range(len(q)):  # the whole road is there before the start: nothing is missing but commands
         ep.road_sample(7, k, q[k], 0.0)
     for name in NODES:
-        acts += ep.reset_answered(name, 0.0, True)
+        acts += ep.reset_answered(name, ResetAnswer(True), 0.0)
     acts += ep.readers_ready(0.0)
     acts += ep.flushed(0.0) + ep.result(7, "the result", 0.0)
     assert_equals_time_histories(acts, PASSIVE, EpisodeConfig(mode="passive", duration=1.0))
@@ -306,11 +307,11 @@ def test_active_episode_needs_the_controller_a_passive_one_does_not():
     for mode, expect in (("passive", [CallReset("iso_metrics")]), ("active", [])):
         ep = episode(mode)
         ep.begin(0.0)
-        assert ep.reset_answered("road_profile", 0.0, True) == [CallReset("controller")]
+        assert ep.reset_answered("road_profile", ResetAnswer(True), 0.0) == [CallReset("controller")]
         assert ep.reset_unavailable("controller", 0.0) == expect, mode
     ep = episode("active", reset_timeout=1.0)
     ep.begin(0.0)
-    ep.reset_answered("road_profile", 0.0, True)
+    ep.reset_answered("road_profile", ResetAnswer(True), 0.0)
     ep.reset_unavailable("controller", 0.0)
     ep.tick(0.5)
     ep.reset_unavailable("controller", 0.5)
@@ -322,17 +323,17 @@ def test_a_late_controller_in_a_passive_episode_is_reset_when_it_is_there():
     """Skipped only when it is not there at the first look; once looked for again it is waited for."""
     ep = episode("passive")
     ep.begin(0.0)
-    ep.reset_answered("road_profile", 0.0, True)
-    assert ep.reset_answered("controller", 0.0, True, "", 4) == [CallReset("iso_metrics")]
+    ep.reset_answered("road_profile", ResetAnswer(True), 0.0)
+    assert ep.reset_answered("controller", ResetAnswer(True, "", 4), 0.0) == [CallReset("iso_metrics")]
     assert ep.command_every == 4
 
 
 def test_refused_reset_fails_with_the_nodes_message():
     ep = episode("passive")
     ep.begin(0.0)
-    ep.reset_answered("road_profile", 0.0, True)
-    ep.reset_answered("controller", 0.0, True)
-    assert ep.reset_answered("iso_metrics", 0.0, False, "design.kf = -1 must be > 0") == [
+    ep.reset_answered("road_profile", ResetAnswer(True), 0.0)
+    ep.reset_answered("controller", ResetAnswer(True), 0.0)
+    assert ep.reset_answered("iso_metrics", ResetAnswer(False, "design.kf = -1 must be > 0"), 0.0) == [
         Fail("node 'iso_metrics' refused the reset: design.kf = -1 must be > 0", 0, 0.0)]
 
 
@@ -349,9 +350,9 @@ def test_an_answer_to_an_earlier_attempt_is_accepted_and_stale_answers_are_ignor
     ep = episode("passive", reset_timeout=3.0)
     ep.begin(0.0)
     ep.tick(1.01)
-    assert ep.reset_answered("iso_metrics", 1.2, True) == []  # not its turn
-    assert ep.reset_answered("road_profile", 1.5, True) == [CallReset("controller")]
-    assert ep.reset_answered("road_profile", 1.6, False, "late") == []
+    assert ep.reset_answered("iso_metrics", ResetAnswer(True), 1.2) == []  # not its turn
+    assert ep.reset_answered("road_profile", ResetAnswer(True), 1.5) == [CallReset("controller")]
+    assert ep.reset_answered("road_profile", ResetAnswer(False, "late"), 1.6) == []
 
 
 def test_inputs_that_arrive_during_the_reset_are_kept():
@@ -361,7 +362,7 @@ def test_inputs_that_arrive_during_the_reset_are_kept():
     for k in range(len(q)):
         assert ep.road_sample(7, k, q[k], 0.0) == []
     for name in NODES:
-        ep.reset_answered(name, 0.0, True)
+        ep.reset_answered(name, ResetAnswer(True), 0.0)
     acts = ep.readers_ready(0.0)
     assert [a.step for a in of(acts, PublishState)] == [0, 1, 2] and acts[-1] == StepsDone(2)
 

@@ -1,8 +1,6 @@
-"""``plant`` node: integrates the 8-DOF full car, owns the simulation clock, serves ``/run_episode``.
-
-An adapter, in the shape of a ros2_control controller's ``update()``, around :class:`susp_ros.episode.LockstepEpisode`
-(the protocol, its timeouts and failure reasons): messages, reset answers and ticks become its events, its actions
-publishes and the action's result.  Every accepted goal gets a result, also on SIGINT / SIGTERM.
+"""``plant`` node: integrates the 8-DOF full car, owns the simulation clock, serves ``/run_episode``: an adapter
+(a ros2_control controller's ``update()``) around :class:`susp_ros.episode.LockstepEpisode`, the protocol: messages,
+replies and ticks become its events, its actions publishes and results; every accepted goal gets one, also on SIGINT.
 """
 from __future__ import annotations
 
@@ -90,7 +88,9 @@ class PlantNode(SuspNode):
                else episode.goal_error(goal.duration))
         if why:
             self.get_logger().warning(f"rejecting episode goal {goal.episode_id}: {why}")
-        return GoalResponse.REJECT if why else GoalResponse.ACCEPT
+            return GoalResponse.REJECT
+        self._goal = goal  # a result is owed from now on (the handle replaces the request when it executes)
+        return GoalResponse.ACCEPT
 
     async def execute_callback(self, goal_handle: Any) -> RunEpisode.Result:
         self._goal = goal_handle
@@ -119,8 +119,9 @@ class PlantNode(SuspNode):
             ep = episode.LockstepEpisode(plant, s)
             with self._lock:  # the episode exists (and buffers its inputs) before the other nodes reset
                 self._ep, self._id, self._outcome, self._wake = ep, s.episode_id, None, Future()
-                self._flush_timeout = float(p["flush_timeout"])  # for the flush at the end of the steps
                 self._write(ep.begin(time.monotonic()))
+                if self._stopping:  # a signal between the goal's acceptance and its execution
+                    self._write(ep.shutdown(self._stopping, time.monotonic()))
             await self._wake
             out = self._outcome
         done = isinstance(out, episode.Done)
@@ -149,7 +150,7 @@ class PlantNode(SuspNode):
             elif isinstance(a, episode.Warn):
                 self.warn_throttled(a.key, a.text)
             elif isinstance(a, episode.StepsDone):  # every matched reader has the episode before it is done
-                flush(self, self._pubs, self._flush_timeout, f"episode {self._id}: ")
+                flush(self, self._pubs, float(self.get_parameter("flush_timeout").value), f"episode {self._id}: ")
                 self._write(self._ep.flushed(time.monotonic()))
             else:  # Fail or Done: the goal's coroutine goes on
                 if isinstance(a, episode.Fail):
@@ -180,7 +181,7 @@ class PlantNode(SuspNode):
     def tick_callback(self) -> None:
         with self._lock:
             self._readers()
-        self._event("cancel" if self._goal is not None and self._goal.is_cancel_requested else "tick")
+        self._event("cancel" if getattr(self._goal, "is_cancel_requested", False) else "tick")  # a handle's
 
     def drain_on_stop(self, signum: int) -> bool:
         """SIGINT / SIGTERM (node runner): True while a goal runs; it ends aborted, then the node (<= 2 s)."""

@@ -243,7 +243,7 @@ def _node_rows() -> list[ParamSpec]:
         ParamSpec("rate", 1000.0, "plant integration rate 1/dt [Hz]", 10.0, 100000.0, positive=True, read_only=True,
                   nodes=plant),
         _core("duration", 10.0, "default episode duration when a goal gives 0 [s]", nodes=plant),
-        ParamSpec("mode", "passive", "passive (no actuator) or active (LQR commands from the controller node)",
+        ParamSpec("mode", "passive", "passive (no actuator) or active (actuator commands from the controller node)",
                   choices=("passive", "active"), nodes=plant, flag="--mode", commands=(*_BATCH, "sim"),
                   cli_default=None, flag_help="passive (no actuator) or active; default: from the design name, "
                                               "else passive"),

@@ -110,7 +110,7 @@ def test_bad_plans_are_refused():
 ROOT = Path(__file__).resolve().parents[2] / "susp_ros"
 #: the plant node is wired to EpisodePlan.for_plant when the node's rewrite is merged (it is being rewritten
 #: in parallel); until then it is the one other module that builds a model
-PENDING = {"nodes/plant.py"}
+PENDING: set[str] = set()
 
 
 def test_only_the_plan_builds_models_and_designs_lqrs():

@@ -99,8 +99,8 @@ class Graph:
         self.record_dir = Path(record_dir) if record_dir else None
         self.procs: dict[str, NodeProcess] = {}
         self._node: Any = None
+        self._client: Any = None  # nodes.clients.EpisodeClient: the episode action and parameter services
         self._action: Any = None
-        self._param_clients: dict[str, Any] = {}
         self._rclpy_owned = False
 
     # ----------------------------------------------------------- lifecycle
@@ -132,8 +132,8 @@ class Graph:
     def start(self, timeout: float = 30.0) -> None:
         """Start every process and wait until the episode action and every node's reset service are there."""
         import rclpy
-        from rclpy.action import ActionClient
-        from susp_interfaces.action import RunEpisode
+
+        from .nodes.clients import EpisodeClient
 
         if self.record_dir is not None:  # the recorder first, so every publisher finds it
             self.record_dir.mkdir(parents=True, exist_ok=True)
@@ -161,7 +161,8 @@ class Graph:
             rclpy.init()
             self._rclpy_owned = True
         self._node = rclpy.create_node(f"susp_client_{os.getpid()}_{id(self) % 100000}")
-        self._action = ActionClient(self._node, RunEpisode, self.name(EPISODE_ACTION))
+        self._client = EpisodeClient(self._node, self.namespace, wait=self._wait)
+        self._action = self._client.action
         # up = the plant's action and every other node's reset service (the plant resets them at an
         # episode's start, bounded by its reset_timeout; start-up is bounded by ``timeout`` here)
         from susp_interfaces.srv import ResetEpisode
@@ -272,9 +273,7 @@ class Graph:
         self.procs.clear()
         if self._node is not None:
             import rclpy
-            for c in self._param_clients.values():
-                del c
-            self._action = None
+            self._client = self._action = None
             self._node.destroy_node()
             self._node = None
             if self._rclpy_owned:
@@ -290,41 +289,34 @@ class Graph:
         Raises
         ------
         GraphError
-            If the goal is rejected or no result arrives within ``timeout``
-            (the result of a failed episode is returned, with ``error`` set).
+            If the goal is not accepted within 30 s or rejected, or no result arrives within
+            ``timeout`` (the result of a failed episode is returned, with ``error`` set).
         """
-        from susp_interfaces.action import RunEpisode
-
-        from .nodes.convert import result_from_msg
-
         self._last_episode = int(episode_id)
-        goal = RunEpisode.Goal(episode_id=int(episode_id), duration=float(duration))
-        fut = self._action.send_goal_async(
-            goal, feedback_callback=(lambda m: feedback(m.feedback)) if feedback else None)
-        self._spin_until(fut, 30.0, "the plant did not accept the episode goal")
-        handle = fut.result()
-        if not handle.accepted:
-            raise GraphError("the plant rejected the episode goal (another episode running?)")
-        rfut = handle.get_result_async()
-        self._spin_until(rfut, timeout, f"episode {episode_id} did not finish within {timeout} s")
-        return result_from_msg(rfut.result().result.result)
+        return self._client.run_episode(episode_id, duration, timeout, accept_timeout=30.0, feedback=feedback)
 
     def send_episode(self, episode_id: int, duration: float = 0.0) -> Any:
         """Send an episode goal without waiting (see :func:`run_episodes_parallel`); return the goal future."""
-        from susp_interfaces.action import RunEpisode
-
         self._last_episode = int(episode_id)
-        return self._action.send_goal_async(RunEpisode.Goal(episode_id=int(episode_id), duration=float(duration)))
+        return self._client.send_episode(episode_id, duration)
 
-    def _spin_until(self, fut: Any, timeout: float, what: str) -> None:
+    def _wait(self, fut: Any, timeout: float) -> bool:
+        """Spin the client node until ``fut`` is done (True) or ``timeout`` passed; raise if a node died."""
         import rclpy
 
         t0 = time.monotonic()
-        while not fut.done():
-            if time.monotonic() - t0 > timeout:
-                raise GraphError(what)
-            rclpy.spin_once(self._node, timeout_sec=0.05)
+        while fut is None or not fut.done():
+            left = timeout - (time.monotonic() - t0)
+            if left <= 0:
+                return fut is not None and fut.done()
+            rclpy.spin_once(self._node, timeout_sec=min(0.05, left))
             self._check_alive()
+        return True
+
+    def _spin_until(self, fut: Any, timeout: float, what: str) -> None:
+        """:meth:`_wait`, raising GraphError(``what``) on the timeout."""
+        if not self._wait(fut, timeout):
+            raise GraphError(what)
 
     # ------------------------------------------------------------ parameters
     def set_parameters(self, node: str, values: Mapping[str, Any], timeout: float = 20.0) -> list[tuple[bool, str]]:
@@ -332,41 +324,14 @@ class Graph:
 
         Returns one (successful, reason) per parameter, in order.
         """
-        from rclpy.parameter import Parameter
-        from rclpy.parameter_client import AsyncParameterClient
-
-        client = self._param_clients.get(node)
-        if client is None:
-            client = self._param_clients[node] = AsyncParameterClient(self._node, self.name(node))
-        t0 = time.monotonic()
-        while not client.services_are_ready():
-            if time.monotonic() - t0 > timeout:
-                raise GraphError(f"parameter services of node {node!r} not available within {timeout} s")
-            import rclpy
-            rclpy.spin_once(self._node, timeout_sec=0.05)
-        params = [Parameter(k, value=v) for k, v in values.items()]
-        # setting parameters is idempotent: retry, since the first response of a freshly
-        # discovered service can be lost while DDS is still matching its response reader
-        attempts = 4
-        for i in range(attempts):
-            fut = client.set_parameters(params)
-            try:
-                self._spin_until(fut, timeout / attempts, "")
-                return [(r.successful, r.reason) for r in fut.result().results]
-            except GraphError:
-                if i == attempts - 1:
-                    raise GraphError(f"node {node!r} did not answer set_parameters within {timeout} s") from None
-        raise AssertionError("unreachable")
+        return self._client.set_parameters(node, values, timeout)
 
     def set_design(self, design: Design, mode: str | None = None) -> None:
         """Set the design (and the mode) on the plant, their one owner; the next episode uses them."""
         vals: dict[str, Any] = {f"design.{k}": float(v) for k, v in design.as_dict().items()}
         if mode is not None:
             vals["mode"] = mode
-        res = self.set_parameters("plant", vals)
-        bad = [(k, r) for (k, (ok, r)) in zip(vals, res, strict=True) if not ok]
-        if bad:
-            raise GraphError(f"node 'plant' rejected {bad[0][0]}: {bad[0][1]}")
+        self._client.set_checked("plant", vals)
 
 
 def run_episodes_parallel(jobs: Sequence[tuple[Graph, int, float]], timeout: float = 600.0) -> list[dict[str, Any]]:

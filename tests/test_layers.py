@@ -23,7 +23,7 @@ RANK = {
     "commands": 7, "cli": 7,
 }
 #: modules of nodes/ that are not nodes: every node may use them; they use no node
-NODE_HELPERS = {"base", "lane", "params", "qos", "runner", "schemas", "convert", "__init__"}
+NODE_HELPERS = {"base", "lane", "params", "qos", "runner", "schemas", "convert", "clients", "__init__"}
 #: the node that composes the others into one process (its job is to import them)
 COMPOSER = "container"
 

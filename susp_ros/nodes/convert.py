@@ -16,7 +16,7 @@ from ..core.model import OUT
 from ..core.params import DESIGN_NAMES, Design, Vehicle, out_of_bounds
 
 __all__ = ["design_to_msg", "design_from_msg", "vehicle_to_msg", "vehicle_from_msg", "result_to_msg",
-           "result_from_msg", "stamp", "stamp_to_sec", "fill_state", "failed_result"]
+           "result_from_msg", "stamp", "stamp_to_sec", "fill_state", "failed_result", "progress_to_msg"]
 
 
 def stamp(t: float) -> Time:
@@ -131,3 +131,16 @@ def fill_state(msg: VehicleState, y: np.ndarray, x: np.ndarray) -> VehicleState:
     msg.actuator_force = y[o["force_1"]:o["force_4"] + 1].tolist()
     msg.x = x.tolist()
     return msg
+
+
+def progress_to_msg(info: Any, mode: str, design: np.ndarray, t: Time) -> Any:
+    """OptimizerProgress of an optimiser's :class:`~susp_ros.optim.ProgressInfo` (best ``design``, stamp ``t``)."""
+    from susp_interfaces.msg import OptimizerProgress
+
+    m = OptimizerProgress(method=info.method, mode=mode, iteration=int(info.iteration),
+                          evaluations=int(info.evaluations), budget=int(info.budget),
+                          best_objective=float(info.best_objective), feasible_fraction=float(info.feasible_fraction),
+                          evaluations_per_second=float(info.evaluations_per_second))
+    m.header.stamp = t
+    m.best_design = DesignMsg(**{n: float(v) for n, v in zip(DESIGN_NAMES, design, strict=True)})
+    return m

@@ -12,9 +12,11 @@ it is built.  A resumed log is validated in full before anything is written.
 """
 from __future__ import annotations
 
+import json
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -28,7 +30,7 @@ from .session import ProgressInfo, Session
 from .trial_log import TrialLog
 
 __all__ = ["METHODS", "DEFAULT_POP_SIZE", "DEFAULT_BUDGET", "QUICK_BUDGET", "OptResult", "run", "default_options",
-           "min_budget"]
+           "min_budget", "write_summary"]
 
 METHODS: tuple[str, ...] = ("ga", "sa", "sa-scipy", "nsga2")
 #: population (GA, NSGA-II) or number of chains (SA); sa-scipy has none
@@ -118,6 +120,31 @@ class OptResult:
                              "F": self.pareto.F.tolist(), "X": self.pareto.X.tolist(),
                              "results": self.pareto.results}
         return out
+
+    def summary(self, mode: str, backend: str, controller: str | None = None) -> dict[str, Any]:
+        """:meth:`as_dict` with the mode, the back-end and, with a ``controller``, the law of the best."""
+        out = self.as_dict()
+        out.update({"mode": mode, "backend": backend})
+        if controller is not None:
+            lv = {k: float(v[0]) for k, v in self.space.law_values(self.best_x).items()}
+            out["controller"] = {"name": controller, "params": lv}
+            if isinstance(out.get("best"), dict):
+                out["best"]["controller"] = out["controller"]
+        return out
+
+
+def write_summary(path: str | Path, summary: Mapping[str, Any]) -> None:
+    """Write a run's summary as JSON to ``path`` (through a temporary file: never half written)."""
+    def jsonable(o: Any) -> Any:
+        if isinstance(o, np.ndarray):
+            return o.tolist()
+        return o.item() if isinstance(o, np.generic) else str(o)
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    tmp.write_text(json.dumps(summary, indent=1, default=jsonable))
+    tmp.replace(path)
 
 
 def _check_method(method: str) -> None:

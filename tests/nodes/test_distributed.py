@@ -64,7 +64,7 @@ def _same_trials(a: Path, b: Path) -> None:
 
 
 def test_split_is_proportional_to_speed():
-    from susp_ros.nodes.optimizer import _split
+    from susp_ros.optim.scheduler import split as _split
 
     chunks = _split(20, [3.0, 1.0])
     assert [len(c) for c in chunks] == [15, 5]

@@ -261,6 +261,8 @@ class Scheduler:
         """
         X = np.asarray(X, dtype=float)
         n = X.shape[0]
+        if n == 0:
+            return []
         self.batches += 1
         self.discover()
         if not self.workers:

@@ -244,8 +244,9 @@ def test_when_every_worker_is_dead_the_batch_fails_in_bounded_time_and_one_that_
     assert [r["by"] for r in out] == ["a"] * 20
 
 
-def test_no_worker_at_all_is_an_error(clock, pop):
+def test_no_worker_at_all_is_an_error_and_an_empty_batch_needs_none(clock, pop):
     s, _ = sched([], clock)
+    assert s.evaluate(pop[:0]) == []
     with pytest.raises(EvaluationError, match="no evaluator"):
         s.evaluate(pop)
 

@@ -17,7 +17,7 @@ from __future__ import annotations
 __all__ = [
     "TOPIC_CLOCK", "TOPIC_ROAD", "TOPIC_STATE", "TOPIC_COMMAND", "TOPIC_PROGRESS", "TOPIC_RESULT",
     "TOPIC_OPT_PROGRESS", "TOPIC_OPT_BEST", "EPISODE_ACTION", "reset_service_name", "absolute", "TOPIC_TYPES",
-    "RECORDED_TOPICS", "GRAPH_NODES",
+    "RECORDED_TOPICS", "GRAPH_NODES", "NODE_INTERFACES", "node_interfaces",
 ]
 
 #: the nodes of the episode graph, in start order (``susp sim``, ``launch/sim.launch.py``)
@@ -60,3 +60,53 @@ TOPIC_TYPES: dict[str, str] = {
 #: the topics a recorder records by default (``susp sim --record``, ``record:=true`` in the launch file)
 RECORDED_TOPICS: tuple[str, ...] = tuple(absolute(t) for t in (
     TOPIC_CLOCK, TOPIC_ROAD, TOPIC_STATE, TOPIC_COMMAND, TOPIC_PROGRESS, TOPIC_RESULT))
+
+_RESET = "susp_interfaces/srv/ResetEpisode"
+
+#: what each executable's node publishes, subscribes to, serves and calls: ``kind -> (name [type], ...)``,
+#: names relative as the node uses them (the ``-h`` text of every executable; a test compares the running
+#: nodes' graph with it); ``<...>`` marks a name that a parameter or the bag gives
+NODE_INTERFACES: dict[str, dict[str, tuple[tuple[str, str], ...]]] = {
+    "road_profile": {
+        "publishes": ((TOPIC_ROAD, TOPIC_TYPES["/" + TOPIC_ROAD]),),
+        "subscribes": ((TOPIC_CLOCK, TOPIC_TYPES[TOPIC_CLOCK]),),
+        "serves": ((reset_service_name("road_profile"), _RESET),),
+    },
+    "plant": {
+        "publishes": ((TOPIC_CLOCK, TOPIC_TYPES[TOPIC_CLOCK]), (TOPIC_STATE, TOPIC_TYPES["/" + TOPIC_STATE])),
+        "subscribes": ((TOPIC_ROAD, TOPIC_TYPES["/" + TOPIC_ROAD]),
+                       (TOPIC_COMMAND, TOPIC_TYPES["/" + TOPIC_COMMAND]),
+                       (TOPIC_RESULT, TOPIC_TYPES["/" + TOPIC_RESULT])),
+        "action server": ((EPISODE_ACTION, "susp_interfaces/action/RunEpisode"),),
+        "calls": ((reset_service_name("<each of reset_nodes>"), _RESET),),
+    },
+    "controller": {
+        "publishes": ((TOPIC_COMMAND, TOPIC_TYPES["/" + TOPIC_COMMAND]),),
+        "subscribes": ((TOPIC_STATE, TOPIC_TYPES["/" + TOPIC_STATE]),),
+        "serves": ((reset_service_name("controller"), _RESET),),
+    },
+    "iso_metrics": {
+        "publishes": ((TOPIC_PROGRESS, TOPIC_TYPES["/" + TOPIC_PROGRESS]),
+                      (TOPIC_RESULT, TOPIC_TYPES["/" + TOPIC_RESULT])),
+        "subscribes": ((TOPIC_STATE, TOPIC_TYPES["/" + TOPIC_STATE]),),
+        "serves": ((reset_service_name("iso_metrics"), _RESET),),
+    },
+    "evaluator": {
+        "action server": (("<node>/evaluate", "susp_interfaces/action/EvaluateDesigns"),),
+    },
+    "optimizer": {
+        "publishes": ((TOPIC_OPT_PROGRESS, TOPIC_TYPES["/" + TOPIC_OPT_PROGRESS]),
+                      (TOPIC_OPT_BEST, TOPIC_TYPES["/" + TOPIC_RESULT])),
+        "action client": (("<each of evaluators>/evaluate", "susp_interfaces/action/EvaluateDesigns"),
+                          (f"<each of graphs>/{EPISODE_ACTION}", "susp_interfaces/action/RunEpisode")),
+    },
+    "recorder": {"subscribes": (("<each of topics>", "<its type>"),)},
+    "player": {"publishes": (("<each topic of the bag>", "<its type>"),
+                             (TOPIC_CLOCK + " (clock > 0)", TOPIC_TYPES[TOPIC_CLOCK]))},
+}
+
+
+def node_interfaces(node: str) -> dict[str, list[str]]:
+    """``kind -> ["/name [type]", ...]`` of ``node`` (:data:`NODE_INTERFACES`; empty for an unknown node)."""
+    return {kind: [f"{absolute(n) if not n.startswith('<') else n}  [{t}]" for n, t in items]
+            for kind, items in NODE_INTERFACES.get(node, {}).items()}

@@ -70,5 +70,7 @@ def main(args: Sequence[str] | None = None) -> int:
               "use the separate executables to rename a node", file=sys.stderr)
         return 2
     # run_node's start-up, SIGINT and error handling; a shared section or -p value must suit one of them
-    specs = [s for _cls, node_specs in _classes().values() for s in node_specs]
-    return run_node(_Composed, specs, NODE, argv, spin=_spin)
+    classes = _classes()
+    specs = [s for _cls, node_specs in classes.values() for s in node_specs]
+    return run_node(_Composed, specs, NODE, argv, spin=_spin,
+                    help_nodes={n: classes[n][1] for n in COMPOSED})

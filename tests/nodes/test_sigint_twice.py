@@ -1,0 +1,73 @@
+"""Ctrl-C in a terminal under ``ros2 launch``: two SIGINTs to the whole process group, every node exits 0.
+
+The terminal signals the foreground process group and launch forwards SIGINT to
+its children again a few milliseconds later.  Before the fix a node died of the
+second one in 4 trials of 10 (exit code -2): Python's finalisation resets the
+handler to the default action and the DDS participant was destroyed after that.
+Here the four graph nodes run in one process group of their own with SIGINT's
+default disposition restored (a process started in the background by a script
+inherits SIGINT ignored); the group gets SIGINT twice, the second one after a
+delay spread over the nodes' shutdown, idle and mid-episode, ten times.
+"""
+from __future__ import annotations
+
+import os
+import random
+import signal
+import subprocess
+import time
+
+from group_util import BAD, run_some, start_group, wait_ready
+
+from susp_ros.topics import GRAPH_NODES
+
+TRIALS = 10
+
+
+def test_two_sigints_to_the_group_exit_zero(tmp_path):
+    import rclpy
+
+    rng = random.Random(18)
+    owned = not rclpy.ok()
+    if owned:
+        rclpy.init()
+    node = rclpy.create_node("sigint_twice_client")
+    failures = []
+    try:
+        for i in range(TRIALS):
+            logs = tmp_path / f"trial{i}"
+            logs.mkdir()
+            ns = f"/st{os.getpid() % 1000}_{i}"
+            procs = start_group(logs, ns)
+            try:
+                client = wait_ready(node, ns)
+                if i % 2:
+                    run_some(node, client, i + 1)
+                gap = rng.uniform(0.0, 0.6)
+                os.killpg(procs[0][1].pid, signal.SIGINT)
+                time.sleep(gap)
+                os.killpg(procs[0][1].pid, signal.SIGINT)
+                codes = {}
+                for name, p, _log in procs:
+                    try:
+                        codes[name] = p.wait(30.0)
+                    except subprocess.TimeoutExpired:
+                        codes[name] = "hung"
+                client.destroy()
+            finally:
+                for _name, p, _log in procs:
+                    if p.poll() is None:
+                        p.kill()
+                        p.wait()
+            state = "mid-episode" if i % 2 else "idle"
+            for name, _p, log in procs:
+                text = log.read_text(errors="replace")
+                if codes[name] != 0 or any(b in text for b in BAD):
+                    failures.append(f"trial {i} ({state}, second SIGINT after {gap:.3f} s): {name} exit "
+                                    f"{codes[name]}\n{text[-1500:]}")
+    finally:
+        node.destroy_node()
+        if owned:
+            rclpy.try_shutdown()
+    assert not failures, f"{len(failures)} node exits of {TRIALS * len(GRAPH_NODES)} not clean:\n" + \
+        "\n".join(failures)

@@ -6,20 +6,7 @@ plays the bag once (or forever with ``loop``) and exits with code 0; SIGINT
 and SIGTERM stop it cleanly (code 0).  A bag that cannot be read gives one
 error line naming the file and exit code 2.
 
-Parameters (read-only)
-----------------------
-bag : string            the .mcap file (or rosbag2 directory); also accepted as first argument
-rate : double           speed factor (default 1)
-loop : bool             play again at the end (default false)
-start_offset : double   seconds of bag time to skip (default 0)
-clock : double          publish /clock from the bag time at this rate in Hz (0 = off, default)
-topics : string[]       only these topics (default: all)
-delay : double          wait this long before playing [s]
-wait_for_subscribers : int  wait until every topic has this many subscribers (at most wait_timeout)
-wait_timeout : double   [s], default 10
-match_timeout : double  before the first message, wait at most this long until every subscriber the graph
-                        shows has matched (a topic echo started first gets every message) [s], default 2
-ack_timeout : double    after the last message wait up to this long for acknowledgements [s], default 5
+Its parameters (all read-only), with units and ranges: ``player -h``.
 """
 from __future__ import annotations
 
@@ -39,7 +26,7 @@ from ..bag.player import Player, PlayOptions, PlayReport
 from ..errors import ConfigError
 from .base import SuspNode
 from .params import ParamSpec
-from .runner import run_node
+from .runner import run_node, wants_help
 
 __all__ = ["PlayerNode", "main", "run_player", "SPECS"]
 
@@ -81,7 +68,7 @@ class PlayerNode(SuspNode):
         p = self.snapshot()
         path = bag or p["bag"]
         if not path:
-            raise ConfigError("player: no bag given (parameter 'bag' or first argument)")
+            raise ConfigError("no bag given (parameter 'bag' or first argument)")
         self.options = options or PlayOptions(
             rate=float(p["rate"]), loop=bool(p["loop"]), start_offset=float(p["start_offset"]),
             clock_hz=float(p["clock"]), topics=self._topics_parameter(),
@@ -91,7 +78,7 @@ class PlayerNode(SuspNode):
         try:
             self.player = Player(self, path, self.options)
         except ValueError as exc:
-            raise ConfigError(f"player: {exc}") from None
+            raise ConfigError(str(exc)) from None
         for t, why in self.player.report.skipped.items():
             self.get_logger().warning(f"not playing {t}: {why}")
         self.get_logger().info(f"playing {self.player.reader.path}: {len(self.player.topics)} topic(s), "
@@ -168,8 +155,7 @@ def _play(node: PlayerNode) -> int:
 def main(args: Sequence[str] | None = None) -> int:
     """Console script: ``player [FILE] [--ros-args -p bag:=FILE -p rate:=2.0 ...]``."""
     argv = list(sys.argv if args is None else args)
+    if wants_help(argv):  # run_node prints it (remove_ros_args refuses --ros-args --help)
+        return run_player(args=argv)
     rest = remove_ros_args(argv)[1:]
-    if rest and rest[0] in ("-h", "--help"):
-        print(__doc__)
-        return 0
     return run_player(bag=rest[0] if rest else None, args=argv)

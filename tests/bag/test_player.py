@@ -315,3 +315,13 @@ def test_player_exits_cleanly_on_sigterm(tmp_path: Path, env: dict[str, str]) ->
     assert pl.stop(sig=signal.SIGTERM) == 0, (tmp_path / "player.log").read_text()
     assert "Traceback" not in (tmp_path / "player.log").read_text()
 
+
+
+def test_player_without_a_bag_says_so_once(tmp_path: Path, env: dict[str, str]) -> None:
+    """One line, the prefix once: ``player: error: no bag given ...`` (it read ``player: error: player: ...``)."""
+    log = tmp_path / "player.log"
+    pl = player(env, [], log)
+    assert pl.proc.wait(timeout=60) == 2
+    pl.stop()
+    lines = log.read_text(errors="replace").strip().splitlines()
+    assert lines == ["player: error: no bag given (parameter 'bag' or first argument)"], lines

@@ -12,12 +12,18 @@ clock on <namespace>/clock, so that several graphs share one ROS domain).
 Then run an episode with the plant's action, e.g.
 ``ros2 action send_goal /run_episode susp_interfaces/action/RunEpisode "{episode_id: 1, duration: 10.0}" --feedback``.
 
+Bad arguments stop the launch before any node starts, with one line naming the argument and its
+valid values (``check_arguments``, run first as an ``OpaqueFunction``), e.g. ``design:=paper_ga_activ``
+or ``law:=nonsense``.
+
 Discovery: unless already set, every node applies ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``
 and (Fast DDS) ``FASTRTPS_DEFAULT_PROFILES_FILE`` = config/fastdds_discovery.xml itself
 before rclpy starts (``susp_ros.rosenv.discovery_defaults``), so nothing is set here.
 """
+from pathlib import Path
+
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument
+from launch.actions import DeclareLaunchArgument, OpaqueFunction
 from launch.conditions import IfCondition
 from launch.substitutions import LaunchConfiguration, PathJoinSubstitution
 from launch_ros.actions import Node
@@ -29,10 +35,38 @@ NODES = GRAPH_NODES
 
 
 CONFIG_FILES = ("vehicle.yaml", "road_paper.yaml", "lqr.yaml", "sim.yaml")
+BOOLEANS = ("true", "false", "1", "0")  # what IfCondition accepts (any case)
 
 
 def _config(*parts):
     return PathJoinSubstitution([FindPackageShare("susp_ros"), "config", *parts])
+
+
+def check_arguments(args, config_dir):
+    """Raise ValueError, one line naming the first bad argument and its valid values, if ``args`` (the launch
+    configurations, name -> text) cannot start the graph; ``config_dir`` holds the installed design files."""
+    from susp_ros.core.control import LAWS
+    from susp_ros.errors import ConfigError
+    from susp_ros.rosenv import normalize_namespace
+
+    designs = sorted(p.name[len("design_"):-len(".yaml")] for p in Path(config_dir).glob("design_*.yaml"))
+    valid = {"design": (designs, "config/design_<name>.yaml"), "law": (list(LAWS), "the controller's laws"),
+             "record": (list(BOOLEANS), "")}
+    for name, (values, where) in valid.items():
+        value = args.get(name, "")
+        text = value.strip().lower() if name == "record" else value
+        if text not in values:
+            raise ValueError(f"launch argument {name}:={value!r} is not valid; valid values: "
+                             f"{', '.join(values)}" + (f" ({where})" if where else ""))
+    try:
+        normalize_namespace(args.get("namespace", ""))
+    except ConfigError as exc:
+        raise ValueError(f"launch argument namespace:={args.get('namespace')!r}: {exc}") from None
+
+
+def _check(context):
+    check_arguments(context.launch_configurations, _config().perform(context))
+    return []
 
 
 def generate_launch_description():
@@ -59,6 +93,7 @@ def generate_launch_description():
                                                                       "hybrid, semi_skyhook"),
         DeclareLaunchArgument("bag_dir", default_value="bags", description="recorder output directory"),
         DeclareLaunchArgument("namespace", default_value="", description="ROS namespace of the graph, e.g. /g0"),
+        OpaqueFunction(function=_check),  # before any node: a bad argument ends the launch here
         *nodes,
         recorder,
     ])

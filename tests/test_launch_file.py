@@ -92,6 +92,19 @@ class DeclareLaunchArgument:
         self.name, self.default_value, self.description = name, default_value, description
 
 
+class OpaqueFunction:
+    def __init__(self, *, function: Any, args: Any = None, kwargs: Any = None) -> None:
+        self.function, self.args, self.kwargs = function, list(args or []), dict(kwargs or {})
+
+
+class LaunchContext(dict):
+    """What an OpaqueFunction's function gets: ``launch_configurations`` (and, here, the stand-ins' ctx)."""
+
+    @property
+    def launch_configurations(self) -> dict[str, str]:
+        return self["args"]
+
+
 class IfCondition:
     def __init__(self, predicate_expression: Any) -> None:
         self.predicate = predicate_expression
@@ -139,7 +152,8 @@ def description() -> LaunchDescription:
     """``generate_launch_description()`` of the launch file, run against the stand-ins."""
     fakes = {
         "launch": _module("launch", LaunchDescription=LaunchDescription, Substitution=Substitution),
-        "launch.actions": _module("launch.actions", DeclareLaunchArgument=DeclareLaunchArgument),
+        "launch.actions": _module("launch.actions", DeclareLaunchArgument=DeclareLaunchArgument,
+                                  OpaqueFunction=OpaqueFunction),
         "launch.conditions": _module("launch.conditions", IfCondition=IfCondition),
         "launch.substitutions": _module("launch.substitutions", LaunchConfiguration=LaunchConfiguration,
                                         PathJoinSubstitution=PathJoinSubstitution),
@@ -255,3 +269,53 @@ def test_every_executable_is_installed_by_setup_py(description):
     for e in description.entities:
         if isinstance(e, Node):
             assert e.kw["executable"] in nodes
+
+
+def _check(ld: LaunchDescription) -> OpaqueFunction:
+    """The launch file's argument check: the one OpaqueFunction, before every node."""
+    entities = ld.entities
+    checks = [i for i, e in enumerate(entities) if isinstance(e, OpaqueFunction)]
+    assert len(checks) == 1
+    assert all(i > checks[0] for i, e in enumerate(entities) if isinstance(e, Node))
+    assert all(i < checks[0] for i, e in enumerate(entities) if isinstance(e, DeclareLaunchArgument))
+    return entities[checks[0]]
+
+
+def test_default_arguments_pass_the_check(description):
+    from susp_ros.config import config_dir
+
+    check = _check(description)
+    assert check.function(LaunchContext(_ctx(description, config_dir().parent))) == []
+
+
+@pytest.mark.parametrize("name,value,valid", [
+    ("design", "paper_ga_activ", "paper_ga_active, paper_ga_passive, paper_sa_active, paper_sa_passive"),
+    ("law", "nonsense", "lqr, skyhook, groundhook, hybrid, semi_skyhook"),
+    ("record", "yes", "true, false, 1, 0"),
+    ("namespace", "/0g", "not a valid ROS namespace"),
+])
+def test_a_bad_argument_stops_the_launch_with_one_line(description, name, value, valid):
+    """launch prints an OpaqueFunction's exception as one line and starts nothing after it (launch_service.py:
+    'Caught exception in launch (see debug for traceback): <message>')."""
+    from susp_ros.config import config_dir
+    from susp_ros.core.control import LAWS
+
+    assert ", ".join(LAWS) == "lqr, skyhook, groundhook, hybrid, semi_skyhook"  # the oracle's list is the core's
+    check = _check(description)
+    with pytest.raises(ValueError) as err:
+        check.function(LaunchContext(_ctx(description, config_dir().parent, **{name: value})))
+    text = str(err.value)
+    assert "\n" not in text and f"{name}:={value!r}" in text and valid in text, text
+
+
+def test_every_design_file_and_law_passes(description):
+    from susp_ros.config import config_dir
+    from susp_ros.core.control import LAWS
+
+    check = _check(description)
+    designs = [p.stem[len("design_"):] for p in config_dir().glob("design_*.yaml")]
+    for d in designs:
+        for law in LAWS:
+            for rec in ("true", "False"):
+                ctx = _ctx(description, config_dir().parent, design=d, law=law, record=rec, namespace="/g0")
+                assert check.function(LaunchContext(ctx)) == []

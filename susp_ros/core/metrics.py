@@ -258,8 +258,9 @@ class EpisodeAccumulator:
         nb = y.shape[-1]
         if nb == 0:
             return
-        # max |y| as max(max y, -min y): two reductions, no |y| temporary; NaN propagates
-        ymax = np.maximum(y.max(axis=2), -y.min(axis=2))
+        # max |y| as max(max y, 0 - min y): two reductions, no |y| temporary; NaN propagates; 0 - min y, not
+        # -min y, and the tie goes to the second argument: an all-zero row (a passive episode's forces) is +0.0
+        ymax = np.maximum(y.max(axis=2), 0.0 - y.min(axis=2))
         with np.errstate(invalid="ignore"):
             fin = (ymax < DIVERGED).all(axis=1)  # False for NaN, inf and a blown-up response
         self._finite &= fin

@@ -50,6 +50,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+import rclpy.logging
 from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import QoSMessageLostInfo, SubscriptionEventCallbacks
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -201,8 +202,19 @@ class RecorderNode(SuspNode):
         self.get_logger().info(f"recording {len(entries)} topic(s): {', '.join(n for n, _ in entries)}")
 
     # -- set-up ------------------------------------------------------------
+    def shutdown_safe_logger(self) -> Any:
+        """The node's logger; once SIGINT / SIGTERM shut the context down, one for the console only: the
+        node's /rosout publisher is invalid then and rcl printed 'Failed to publish log message to rosout:
+        publisher's context is invalid' for every bag closed on Ctrl-C."""
+        if self.context.ok():
+            return self.get_logger()
+        return rclpy.logging.get_logger(f"{self.get_logger().name}.shutdown")  # registered with no rosout
+
+    def _notify(self, text: str) -> None:
+        self.shutdown_safe_logger().info(text)
+
     def _make_sink(self, p: dict[str, Any], names: list[str]) -> EpisodeBags | SingleBag:
-        log = self.get_logger().info
+        log = self._notify
         if p["per_episode"]:
             others = [n for n in names if n != RESULT_TOPIC and n in KNOWN_TYPES and n != CLOCK_TOPIC]
             return EpisodeBags(p["output_dir"], self._channel_spec, chunk_size=p["chunk_size"],
@@ -357,8 +369,8 @@ class RecorderNode(SuspNode):
         self._sink.close_all()
         if (lost := self.lost_counts()) and not self._lost_reported:
             self._lost_reported = True
-            self.get_logger().warning("messages lost while recording: "
-                                      + ", ".join(f"{t} {n}" for t, n in lost.items()))
+            self.shutdown_safe_logger().warning("messages lost while recording: "
+                                                + ", ".join(f"{t} {n}" for t, n in lost.items()))
 
     def destroy_node(self) -> None:
         """Close the bags, then destroy the node."""

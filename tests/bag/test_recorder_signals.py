@@ -21,6 +21,8 @@ from susp_ros.bag.process import wait_for_bag
 from susp_ros.rosenv import NodeProcess
 
 TRIES = 16
+#: what rcl printed for every line a node logged after SIGINT invalidated its context
+ROSOUT_FAILED = "Failed to publish log message to rosout"
 #: what bag_helper's mixed mode publishes (it waits for a subscriber of each)
 TOPICS = ["/clock", "/road_input", "/vehicle_state", "/episode_result", "/chatter:std_msgs/msg/String"]
 
@@ -52,6 +54,8 @@ def test_sigint_always_closes_the_bag_with_sim_time(tmp_path: Path, env: dict[st
             code = rec.stop(timeout=5.0, sig=signal.SIGINT)
             codes.append(code)
             assert code == 0, (i, code, time.monotonic() - t0, log.read_text(errors="replace")[-2000:])
+            text = log.read_text(errors="replace")  # the bag's closing line, on the console only (issue 18)
+            assert ROSOUT_FAILED not in text and "closed" in text.split("recording into")[-1], text[-2000:]
     finally:
         if pub is not None:
             pub.kill()
@@ -80,3 +84,4 @@ def test_recorder_warns_about_a_gap_in_the_step_sequence(tmp_path: Path, env: di
     # (further warnings of a topic within 1 s are held back; the summary at shutdown counts them all)
     assert "messages lost while recording: /vehicle_state 4" in text, text[-2000:]
     assert "/road_input" not in text.split("messages lost while recording:")[-1], text[-2000:]
+    assert ROSOUT_FAILED not in text, text[-2000:]

@@ -19,6 +19,12 @@ and step: the law's force, clipped to ``force_limit`` (N, 0 = none).  The plant 
 it (zero-order hold) until the next one; the reset response tells the plant
 how many steps that is (``command_every``).
 
+A ``rate`` that does not divide the plant rate is refused when it is set (and
+at start-up), not at the next episode.  The plant rate the controller knows is
+the one of the last reset request (the plant's ``rate`` is read-only, so it does
+not change while the plant runs); before the first episode it is the plant's
+default rate, :data:`PLANT_RATE_DEFAULT`.
+
 The LQR gain is designed by the core (python-control) at each episode start
 from the vehicle and the design in the reset request (the plant owns both:
 the controller has no copy of them) and this node's LQR weights, so a
@@ -30,6 +36,7 @@ import contextlib
 from typing import Any
 
 import numpy as np
+from rcl_interfaces.msg import SetParametersResult
 from susp_interfaces.msg import ActuatorCommand, VehicleState
 from susp_interfaces.srv import ResetEpisode
 
@@ -47,6 +54,9 @@ from .runner import run_node
 from .schemas import LQR_SPECS
 
 NODE = "controller"
+#: the plant's default rate (its ``rate`` parameter, config/sim.yaml) [Hz]: what ``rate`` must divide before
+#: the first reset request brings the plant's own rate
+PLANT_RATE_DEFAULT = 1000.0
 #: ``law`` and every law's parameters, with unit and range (core.control.LAW_PARAMS)
 LAW_SPECS: list[ParamSpec] = [ParamSpec("law", "lqr", "control law of active episodes", choices=LAWS)] + [
     ParamSpec(f"{law}.{q.name}", float(q.default), f"{law}: {q.description} [{q.unit}]", q.lo, q.hi)
@@ -66,6 +76,9 @@ class ControllerNode(SuspNode):
 
     def __init__(self) -> None:
         super().__init__(NODE, SPECS)
+        self._plant_rate: float | None = None  # the last reset request's
+        if (why := self.rate_reason(float(self.get_parameter("rate").value))):
+            raise SuspError(f"node {NODE}: {why}")
         self.lane = Lane(self)
         self._pub = self.create_publisher(ActuatorCommand, TOPIC_COMMAND, self.lockstep_qos())
         self.lane.subscribe(VehicleState, TOPIC_STATE, self.state_callback, self.lockstep_qos())
@@ -83,6 +96,22 @@ class ControllerNode(SuspNode):
         import threading
         threading.Thread(target=_preload_lqr, name="preload_lqr", daemon=True).start()
 
+    def rate_reason(self, rate: float, plant_rate: float | None = None) -> str | None:
+        """Why ``rate`` cannot be the controller's rate for ``plant_rate`` (default: the plant rate known), or None."""
+        plant = plant_rate or self._plant_rate or PLANT_RATE_DEFAULT
+        ratio = plant / rate
+        if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+            known = " (the plant's default: no episode yet)" if not (plant_rate or self._plant_rate) else ""
+            return f"controller rate {rate:g} Hz does not divide the plant rate {plant:g} Hz{known}"
+        return None
+
+    def _on_set(self, params: list[Any]) -> SetParametersResult:
+        result = super()._on_set(params)
+        for p in params if result.successful else ():
+            if p.name == "rate" and (why := self.rate_reason(float(p.value))):
+                return SetParametersResult(successful=False, reason=why)
+        return result
+
     def reset_callback(self, req: ResetEpisode.Request, resp: ResetEpisode.Response) -> ResetEpisode.Response:
         with self.lane.lock:
             return self._reset(req, resp)
@@ -92,11 +121,10 @@ class ControllerNode(SuspNode):
             design = design_from_msg(req.design)
             vehicle = vehicle_from_msg(req.vehicle)
             p = self.snapshot()
-            ratio = float(req.plant_rate) / float(p["rate"])
-            if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
-                raise SuspError(f"controller rate {p['rate']:g} Hz does not divide the plant rate "
-                                f"{req.plant_rate:g} Hz")
-            self._every = int(round(ratio))
+            self._plant_rate = float(req.plant_rate)
+            if (why := self.rate_reason(float(p["rate"]))):
+                raise SuspError(why)
+            self._every = int(round(float(req.plant_rate) / float(p["rate"])))
             self._limit = force_limit(p["force_limit"])  # the parameter's 0 = no limit: None in the core
             if req.mode == "active":
                 self._law = self._build_law(p, design, vehicle)

@@ -41,7 +41,19 @@ def _read(path):
 LAUNCHER = '''#!/usr/bin/env python3
 """ROS 2 executable {exe!r} of package susp_ros (runs {module}.main)."""
 import os
+import signal
 import sys
+
+
+def _stopped_while_starting(signum, frame):
+    # Ctrl-C or launch's SIGINT / SIGTERM before the node runs: end quietly with code 0 (not a
+    # KeyboardInterrupt traceback in the middle of an import and exit code -2); the node's own
+    # handlers (susp_ros.nodes.runner) replace this one before anything starts
+    raise SystemExit(0)
+
+
+for _sig in (signal.SIGINT, signal.SIGTERM):
+    signal.signal(_sig, _stopped_while_starting)
 
 try:
     import rclpy  # noqa: F401

@@ -71,3 +71,29 @@ def test_two_sigints_to_the_group_exit_zero(tmp_path):
             rclpy.try_shutdown()
     assert not failures, f"{len(failures)} node exits of {TRIALS * len(GRAPH_NODES)} not clean:\n" + \
         "\n".join(failures)
+
+
+def test_sigint_while_the_node_still_imports_exits_zero(tmp_path):
+    """Ctrl-C right after ``ros2 launch``: a node still importing scipy ended in a KeyboardInterrupt traceback and
+    exit code -2 (seen with the real launch: iso_metrics in 4 trials of 4).  The launcher ends it with code 0.
+    Not covered: the first ~0.1 s, while the interpreter itself starts (and rclpy's wheel bootstrapper
+    re-executes it), before any line of the launcher runs."""
+    import signal as sig
+
+    delays = [0.4, 0.7, 1.0, 1.5, 2.0]
+    bad = []
+    for i, delay in enumerate(delays):
+        (tmp_path / f"early{i}").mkdir()
+        procs = start_group(tmp_path / f"early{i}", f"/se{os.getpid() % 1000}_{i}", ("iso_metrics", "controller"))
+        time.sleep(delay)
+        os.killpg(procs[0][1].pid, sig.SIGINT)
+        for name, p, log in procs:
+            try:
+                code = p.wait(30.0)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                code = p.wait()
+            text = log.read_text(errors="replace")
+            if code != 0 or any(b in text for b in BAD) or "Fatal Python error" in text:
+                bad.append(f"{name} after {delay} s: exit {code}\n{text[-1500:]}")
+    assert not bad, "\n".join(bad)

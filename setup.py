@@ -46,10 +46,17 @@ import sys
 
 
 def _stopped_while_starting(signum, frame):
-    # Ctrl-C or launch's SIGINT / SIGTERM before the node runs: end quietly with code 0 (not a
-    # KeyboardInterrupt traceback in the middle of an import and exit code -2); the node's own
-    # handlers (susp_ros.nodes.runner) replace this one before anything starts
-    raise SystemExit(0)
+    # Ctrl-C or launch's SIGINT / SIGTERM before the node runs (still importing: no node, no DDS
+    # participant, no file of its own yet): end at once with code 0, not with a KeyboardInterrupt
+    # traceback from the middle of an import and exit code -2, nor through the interpreter's
+    # finalisation (a second signal there killed it, and it hung once); the node's own handlers
+    # (susp_ros.nodes.runner) replace this one before anything starts
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except Exception:  # noqa: BLE001 - exiting whatever the streams do
+            pass
+    os._exit(0)
 
 
 for _sig in (signal.SIGINT, signal.SIGTERM):

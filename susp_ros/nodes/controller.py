@@ -94,14 +94,7 @@ class ControllerNode(SuspNode):
         # python-control (the LQR solver) takes seconds to import on a loaded machine: import it now,
         # in the background, rather than inside the first active reset, which the plant times
         import threading
-        self._preload = threading.Thread(target=_preload_lqr, name="preload_lqr", daemon=True)
-        self._preload.start()
-
-    def destroy_node(self) -> None:
-        # a daemon thread still importing python-control at interpreter exit aborted the node once under
-        # launch ('Fatal Python error: PyThreadState_Get ... finalizing', exit -6): let it finish first
-        self._preload.join(timeout=1.5)
-        super().destroy_node()
+        threading.Thread(target=_preload_lqr, name="preload_lqr", daemon=True).start()
 
     def rate_reason(self, rate: float, plant_rate: float | None = None) -> str | None:
         """Why ``rate`` cannot be the controller's rate for ``plant_rate`` (default: the plant rate known), or None."""

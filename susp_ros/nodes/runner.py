@@ -5,11 +5,11 @@ whole process group and launch forwards SIGINT to its children again, so a
 node gets two SIGINTs a few milliseconds apart.  The first one stops the node
 (exit code 0); any later SIGINT or SIGTERM is ignored, up to the process's
 exit.  Python's own finalisation resets a signal handled by Python to the
-default action (``Py_FinalizeEx`` -> ``_PySignal_Fini``), and until then rclpy
-left the DDS participant to be destroyed there: a second SIGINT arriving in
-that window killed the node (exit code -2) after a clean shutdown.  So here
-the context (and with it the participant) is destroyed inside ``run_node``,
-then rclpy's signal handlers are removed and SIGINT / SIGTERM ignored.
+default action (``Py_FinalizeEx`` -> ``_PySignal_Fini``) and then tears the
+modules (rclpy, numpy, scipy ...) down: a second SIGINT arriving in that window
+killed the node (exit code -2) after a clean shutdown.  So here, after the
+node is destroyed and the context shut down, rclpy's signal handlers are
+removed and SIGINT / SIGTERM ignored, which finalisation leaves alone.
 
 The shutdown is bounded: from its start (the stop signal, or the end of the
 spin) every step must end within ``shutdown_timeout`` wall seconds.  A node
@@ -26,7 +26,6 @@ from __future__ import annotations
 import contextlib
 import ctypes
 import faulthandler
-import gc
 import os
 import signal
 import sys
@@ -111,26 +110,30 @@ def run_node(factory: Callable[[], Node], specs: Iterable[ParamSpec], node_name:
             raise
     finally:
         stop.disarm()  # from here on a stop signal raises nothing: the shutdown has begun
+        # a context shut down by rclpy's signal thread is a stop signal too, even if its Python handler has not run
+        stop.received = stop.received or (node is not None and not rclpy.ok())
         watchdog = _ShutdownWatchdog(shutdown_timeout, code, prog)
         try:
             if node is not None:
                 with contextlib.suppress(Exception):  # already shutting down
                     node.destroy_node()
             node = None
-            _destroy_context()
+            _shutdown_context()
             stop.settle()
         finally:
             watchdog.cancel()
     return code
 
 
-def _destroy_context() -> None:
-    """Shut the default context down and destroy it now (its DDS participant), not at interpreter exit."""
-    context = rclpy.get_default_context()
+def _shutdown_context() -> None:
+    """Shut the default context down (rclpy.try_shutdown).
+
+    Not destroyed here: destroying the DDS participant now (``Context.destroy`` after a ``gc.collect``)
+    cost 0.2-0.5 s per node and took the graph's nodes past 2 s to exit on a loaded machine; at exit it
+    costs nothing (Python does not free it) and the ignored stop signals (:meth:`_StopSignals.settle`)
+    cover the interpreter's finalisation.
+    """
     rclpy.try_shutdown()
-    gc.collect()  # executors and guard conditions of the spin still holding the context
-    with contextlib.suppress(Exception):
-        context.destroy()
 
 
 class _StopSignals:

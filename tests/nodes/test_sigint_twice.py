@@ -2,8 +2,8 @@
 
 The terminal signals the foreground process group and launch forwards SIGINT to
 its children again a few milliseconds later.  Before the fix a node died of the
-second one in 4 trials of 10 (exit code -2): Python's finalisation resets the
-handler to the default action and the DDS participant was destroyed after that.
+second one in most trials of 10 (exit code -2): Python's finalisation resets the
+handler to the default action and then tears rclpy, numpy and scipy down.
 Here the four graph nodes run in one process group of their own with SIGINT's
 default disposition restored (a process started in the background by a script
 inherits SIGINT ignored); the group gets SIGINT twice, the second one after a

@@ -42,7 +42,26 @@ def _read(path):
 LAUNCHER = '''#!/usr/bin/env python3
 """ROS 2 executable {exe!r} of package susp_ros (runs {module}.main)."""
 import os
+import signal
 import sys
+
+
+def _stopped_while_starting(signum, frame):
+    # Ctrl-C or launch's SIGINT / SIGTERM before the node runs (still importing: no node, no DDS
+    # participant, no file of its own yet): end at once with code 0, not with a KeyboardInterrupt
+    # traceback from the middle of an import and exit code -2, nor through the interpreter's
+    # finalisation (a second signal there killed it, and it hung once); the node's own handlers
+    # (susp_ros.nodes.runner) replace this one before anything starts
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except Exception:  # noqa: BLE001 - exiting whatever the streams do
+            pass
+    os._exit(0)
+
+
+for _sig in (signal.SIGINT, signal.SIGTERM):
+    signal.signal(_sig, _stopped_while_starting)
 
 try:
     import rclpy  # noqa: F401

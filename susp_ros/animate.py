@@ -12,6 +12,7 @@ import shutil
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -111,9 +112,9 @@ def write_animation(tracks: Sequence[Track], out: str | os.PathLike[str], *, fps
     if out.suffix.lower() == ".mp4":
         if shutil.which("ffmpeg") is None:
             raise ConfigError(f"{out}: MP4 needs ffmpeg, which is not installed here; write a .gif")
-        writer: object = FFMpegWriter(fps=fps)
+        writer: object = FFMpegWriter(fps=fps)  # type: ignore[arg-type] # a float fps works; stubs say int
     elif out.suffix.lower() == ".gif":
-        writer = PillowWriter(fps=fps)
+        writer = PillowWriter(fps=fps)  # type: ignore[arg-type] # a float fps works; stubs say int
     else:
         raise ConfigError(f"{out}: write a .gif (Pillow) or an .mp4 (ffmpeg)")
     v = vehicle or Vehicle()
@@ -163,7 +164,7 @@ def write_animation(tracks: Sequence[Track], out: str | os.PathLike[str], *, fps
     fig.tight_layout(pad=0.4)
     left, rear_ix = [0, 1], [1, 3]  # FL, RL for the side view; RL, RR seen from behind
 
-    def draw(k: int) -> list[object]:
+    def draw(k: int) -> list[Any]:
         cursor.set_xdata([fr.times[k], fr.times[k]])
         for j, tr in enumerate(tracks):
             s = fr.scenes[j][k]

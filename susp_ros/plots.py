@@ -369,7 +369,7 @@ def _use_log_y(values: Sequence[np.ndarray]) -> bool:
     return bool(allv.max() / allv.min() > 100.0)
 
 
-def plot_convergence(histories: Mapping[str, tuple[np.ndarray, np.ndarray]], path: Path, title: str,
+def plot_convergence(histories: Mapping[str, tuple[Any, Any]], path: Path, title: str,
                      dpi: int = 110) -> Path:
     """Best penalised objective against the number of evaluations, one line per optimiser run.
 

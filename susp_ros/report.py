@@ -226,8 +226,8 @@ def _table3(graph: Mapping[str, Mapping[str, Any]], optima: Mapping[str, Mapping
             lines.append(f"| {md_cell(label)} | {unit} | {pv:.4g} | {gv:.4g} | {_pct(gv, pv)} | {ov:.4g} | "
                          f"{_pct(ov, pv)} |")
         if o:
-            lines.append(f"| objective Y / feasible | | | {g['objective']:.4g} / {g['feasible']} | | "
-                         f"{o['objective']:.4g} / {o['feasible']} | |")
+            gy = f"{g['objective']:.4g} / {g['feasible']}" if g else ""
+            lines.append(f"| objective Y / feasible | | | {gy} | | {o['objective']:.4g} / {o['feasible']} | |")
         lines.append("")
     return lines
 

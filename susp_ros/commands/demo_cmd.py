@@ -129,7 +129,7 @@ def run_demo(out: Path, *, seed: int = 1, scale: float = 1.0, record: bool = Tru
     figs.append(plots.plot_overview(runs, out / "figures" / "overview.png"))
     figs.append(plots.plot_seat_acceleration(comparison["runs"], out / "figures" / "controllers_seat_acc.png"))
     hist = {f"{k.upper()}": (s["history"]["evaluations"], s["history"]["best_objective"]) for k, s in optima.items()}
-    figs.append(plots.plot_convergence({k: tuple(map(list, v)) for k, v in hist.items()},
+    figs.append(plots.plot_convergence({k: (list(v[0]), list(v[1])) for k, v in hist.items()},
                                        out / "figures" / "convergence.png", "GA and SA convergence"))
     import numpy as np
     F = np.asarray(pareto["pareto"]["F"], dtype=float)

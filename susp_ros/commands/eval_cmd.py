@@ -35,7 +35,7 @@ def run(args: argparse.Namespace) -> int:
         return run_spectral_eval(args)
     design, label = load_design(args.design)
     cfg = episode_config_from_args(args)
-    r = evaluate_one(design, cfg)
+    r: dict[str, Any] = dict(evaluate_one(design, cfg))
     r["design_name"] = label
     warn_episode(cfg, design.as_array(), "eval")
     if args.json:

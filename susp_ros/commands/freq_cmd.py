@@ -53,6 +53,7 @@ def run(args: argparse.Namespace) -> int:
     from ..errors import ParameterError
 
     plan, cfg, label, _ = _plan(args)
+    f: Any
     if args.freqs:
         try:
             f = [float(x) for x in args.freqs.split(",") if x.strip()]

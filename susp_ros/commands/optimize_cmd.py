@@ -152,7 +152,7 @@ def optimize(  # noqa: C901 - the command's steps in order: every check before a
             stamp = time.strftime("%Y%m%d-%H%M%S")
             Path("results/optimize").mkdir(parents=True, exist_ok=True)
             log = f"results/optimize/trials_{method}_{mode}_seed{seed}_{stamp}.jsonl"
-        tl = str(Path(resume or log).resolve())
+        tl = str(Path(resume or log or "").resolve())  # one of them is set by now
         params = {"method": method, "mode": mode, "seed": seed, "budget": budget, "pop_size": pop_size,
                   "backend": backend, "with_lqr": with_lqr, "controller": controller,
                   "trial_log": tl, "resume": bool(resume),

@@ -72,6 +72,7 @@ class ControllerNode(SuspNode):
         if (why := self.rate_reason(float(self.get_parameter("rate").value))):
             raise SuspError(f"node {NODE}: {why}")
         self.lane = Lane(self)
+        self._lock = self.lane.lock  # the lane thread and the executor take turns
         self._pub = self.create_publisher(ActuatorCommand, TOPIC_COMMAND, self.lockstep_qos())
         self.lane.subscribe(VehicleState, TOPIC_STATE, self.state_callback, self.lockstep_qos())
         self.create_service(ResetEpisode, reset_service_name(NODE), self.reset_callback)
@@ -105,7 +106,7 @@ class ControllerNode(SuspNode):
         return result
 
     def reset_callback(self, req: ResetEpisode.Request, resp: ResetEpisode.Response) -> ResetEpisode.Response:
-        with self.lane.lock:
+        with self._lock:
             return self._reset(req, resp)
 
     def _reset(self, req: ResetEpisode.Request, resp: ResetEpisode.Response) -> ResetEpisode.Response:
@@ -144,7 +145,7 @@ class ControllerNode(SuspNode):
                                           lqr_r=float(p["lqr.r"])).law
 
     def state_callback(self, msg: VehicleState) -> None:
-        with self.lane.lock:
+        with self._lock:
             self._answer(msg)
 
     def _answer(self, msg: VehicleState) -> None:

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
@@ -46,7 +47,7 @@ def vehicle_from_msg(m: VehicleMsg) -> Vehicle:
     return Vehicle(**{f.name: float(getattr(m, f.name)) for f in dataclasses.fields(Vehicle)})
 
 
-def result_to_msg(r: dict[str, Any], episode_id: int, t_end: float, duration: float, steps: int) -> EpisodeResult:
+def result_to_msg(r: Mapping[str, Any], episode_id: int, t_end: float, duration: float, steps: int) -> EpisodeResult:
     """EpisodeResult from a result dict (``BatchResult.one`` keys)."""
     m = EpisodeResult()
     m.header.stamp = stamp(t_end)
@@ -78,7 +79,7 @@ def result_from_msg(m: EpisodeResult) -> dict[str, Any]:
     r["objective"] = float(m.objective)
     r["feasible"] = bool(m.feasible)
     r["design"] = {n: float(getattr(m.design, n)) for n in DESIGN_NAMES}
-    r["out_of_bounds"] = out_of_bounds([r["design"][n] for n in DESIGN_NAMES])[0]  # as BatchResult.one
+    r["out_of_bounds"] = out_of_bounds(np.array([r["design"][n] for n in DESIGN_NAMES]))[0]  # as BatchResult.one
     r["mode"] = m.mode
     r["error"] = None if m.success else (m.message or "episode failed")
     r["episode_id"] = int(m.episode_id)

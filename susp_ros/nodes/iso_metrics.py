@@ -44,6 +44,7 @@ class IsoMetricsNode(SuspNode):
     def __init__(self) -> None:
         super().__init__(NODE, SPECS)
         self.lane = Lane(self)
+        self._lock = self.lane.lock  # the lane thread and the executor take turns
         self.lane.subscribe(VehicleState, TOPIC_STATE, self.state_callback, self.lockstep_qos())
         self._pub_progress = self.create_publisher(EpisodeProgress, TOPIC_PROGRESS, small_qos())
         self._pub_result = self.create_publisher(EpisodeResult, TOPIC_RESULT, result_qos())
@@ -52,7 +53,7 @@ class IsoMetricsNode(SuspNode):
         self.lane.start()
 
     def reset_callback(self, req: ResetEpisode.Request, resp: ResetEpisode.Response) -> ResetEpisode.Response:
-        with self.lane.lock:
+        with self._lock:
             return self._reset(req, resp)
 
     def _reset(self, req: ResetEpisode.Request, resp: ResetEpisode.Response) -> ResetEpisode.Response:
@@ -84,7 +85,7 @@ class IsoMetricsNode(SuspNode):
         return resp
 
     def state_callback(self, msg: VehicleState) -> None:
-        with self.lane.lock:
+        with self._lock:
             self._on_state(msg)
 
     def _on_state(self, msg: VehicleState) -> None:

@@ -46,15 +46,19 @@ class PlantNode(SuspNode):
         self.lane.subscribe(ActuatorCommand, topics.TOPIC_COMMAND, lambda m: self._event(
             "command", m.episode_id, m.step, m.force), lockstep_qos(depth))
         self.create_subscription(EpisodeResult, topics.TOPIC_RESULT,
-                                 lambda m: self._event("result", int(m.episode_id), m), result_qos())
+                                 self.result_callback, result_qos())
         self._reset_clients = {n: self.create_client(ResetEpisode, topics.reset_service_name(n))
                                for n in self.get_parameter("reset_nodes").value}
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(0.05, self.tick_callback, clock=self._steady)
         self._stop_gc = self.create_guard_condition(self.stop_callback)
         # the goal executed, its LockstepEpisode, id, Fail or Done, coroutine's wake; why stopping, matching, pacing
-        self._goal, self._ep, self._id, self._outcome, self._wake = None, None, 0, None, Future()
-        self._stopping, self._matching, self._pace = None, None, None
+        self._goal: Any = None  # the goal handle being executed
+        self._ep: Any = None  # its episode.LockstepEpisode
+        self._id, self._outcome, self._wake = 0, None, Future()
+        self._stopping: str | None = None
+        self._matching: Any = None  # a MatchWait while the episode waits for its readers
+        self._pace: Any = None
         self._server = ActionServer(self, RunEpisode, topics.EPISODE_ACTION, self.execute_callback,
                                     goal_callback=self.goal_callback, cancel_callback=lambda _g: CancelResponse.ACCEPT)
         self.lane.start()
@@ -138,9 +142,17 @@ class PlantNode(SuspNode):
     def _call_reset(self, node: str) -> None:
         ep, client = self._ep, self._reset_clients[node]
         if not client.service_is_ready():
-            return self._write(ep.reset_unavailable(node, time.monotonic()))
-        client.call_async(self._req).add_done_callback(  # a ResetReply; to this episode only
-            lambda f: f.exception() is None and self._event("reset_answered", node, f.result(), ep=ep))
+            self._write(ep.reset_unavailable(node, time.monotonic()))
+            return
+
+        def answered(f: Any) -> None:  # a ResetReply; to this episode only
+            if f.exception() is None:
+                self._event("reset_answered", node, f.result(), ep=ep)
+
+        client.call_async(self._req).add_done_callback(answered)
+
+    def result_callback(self, msg: Any) -> None:
+        self._event("result", int(msg.episode_id), msg)
 
     def _event(self, name: str, *args: Any, ep: Any = None) -> None:
         with self._lock:

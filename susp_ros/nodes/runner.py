@@ -36,7 +36,6 @@ from typing import Any
 import rclpy
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
-from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
 from ..errors import SuspError
@@ -51,7 +50,7 @@ SHUTDOWN_TIMEOUT = 10.0
 OVERRAN = "shutdown did not finish within"
 
 
-def run_node(factory: Callable[[], Node], specs: Iterable[ParamSpec], node_name: str,
+def run_node(factory: Callable[[], Any], specs: Iterable[ParamSpec], node_name: str,
              args: Sequence[str] | None = None, executor_factory: Callable[[], Any] | None = None,
              spin: Callable[[Any], int] | None = None, prog: str | None = None,
              help_nodes: Mapping[str, Sequence[ParamSpec]] | None = None,
@@ -90,7 +89,7 @@ def run_node(factory: Callable[[], Node], specs: Iterable[ParamSpec], node_name:
         rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO if drains else None)
         node = factory()
         if drains:
-            stop.drain = node.drain_on_stop  # type: ignore[attr-defined]
+            stop.drain = node.drain_on_stop
         if spin is not None:
             code = spin(node)
         elif executor_factory is None:

@@ -4,8 +4,9 @@ from __future__ import annotations
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
+
+from waiting import poll_until, wait_until
 
 from susp_ros.config import config_dir
 from susp_ros.core.params import PAPER_DESIGNS
@@ -50,13 +51,13 @@ def wait_ready(node, ns: str, nodes: tuple[str, ...] = GRAPH_NODES, timeout: flo
     from susp_interfaces.action import RunEpisode
 
     client = ActionClient(node, RunEpisode, f"{ns}/{EPISODE_ACTION}")
-    t0 = time.monotonic()
-    while time.monotonic() - t0 < timeout:
+
+    def ready() -> bool:
         names = {(n, s) for n, s in node.get_node_names_and_namespaces()}
-        if ("plant" not in nodes or client.server_is_ready()) and all((n, ns) in names for n in nodes):
-            return client
-        rclpy.spin_once(node, timeout_sec=0.05)
-    raise AssertionError(f"graph {ns} not ready within {timeout} s")
+        return ("plant" not in nodes or client.server_is_ready()) and all((n, ns) in names for n in nodes)
+
+    wait_until(ready, timeout, f"graph {ns}", step=lambda: rclpy.spin_once(node, timeout_sec=0.05))
+    return client
 
 
 def run_some(node, client, episode: int) -> None:
@@ -67,7 +68,5 @@ def run_some(node, client, episode: int) -> None:
     seen: list[float] = []
     fut = client.send_goal_async(RunEpisode.Goal(episode_id=episode, duration=30.0),
                                  feedback_callback=lambda m: seen.append(m.feedback.progress))
-    t0 = time.monotonic()
-    while (not seen or seen[-1] < 0.02) and time.monotonic() - t0 < 60:
-        rclpy.spin_once(node, timeout_sec=0.05)
+    poll_until(lambda: seen and seen[-1] >= 0.02, 60, step=lambda: rclpy.spin_once(node, timeout_sec=0.05))
     assert fut.done() and fut.result().accepted and seen and seen[-1] < 1.0, "the episode was not running"

@@ -20,6 +20,7 @@ import time
 
 import pytest
 from group_util import BAD, run_some, start_group, wait_ready
+from waiting import poll_until
 
 from susp_ros.nodes.runner import OVERRAN, SHUTDOWN_TIMEOUT
 from susp_ros.rosenv import ros_env
@@ -50,14 +51,16 @@ sys.exit(run_node(Hung, [], "hung_{i}", ["hung"], shutdown_timeout=1.0))
 def _wait_line(p: subprocess.Popen, text: str, timeout: float = 60.0) -> str:
     assert p.stdout is not None
     os.set_blocking(p.stdout.fileno(), False)
-    out = b""
-    t0 = time.monotonic()
-    while time.monotonic() - t0 < timeout:
-        out += p.stdout.read() or b""
-        if text.encode() in out:
-            return out.decode(errors="replace")
-        time.sleep(0.02)
-    raise AssertionError(f"{text!r} not printed within {timeout} s: {out.decode(errors='replace')}")
+    out = [b""]
+
+    def printed() -> bool:
+        assert p.stdout is not None
+        out[0] += p.stdout.read() or b""
+        return text.encode() in out[0]
+
+    if not poll_until(printed, timeout, poll=0.02):
+        raise AssertionError(f"{text!r} not printed within {timeout} s: {out[0].decode(errors='replace')}")
+    return out[0].decode(errors="replace")
 
 
 @pytest.mark.parametrize("hang", ["gil-free", "gil-held"])

@@ -48,10 +48,8 @@ def _wait_services(names: list[str], timeout: float = 60.0) -> None:
     node = rclpy.create_node(f"svc_probe_{os.getpid()}")
     try:
         clients = [node.create_client(ResetEpisode, reset_service_name(n)) for n in names]
-        t0 = time.monotonic()
-        while not all(c.service_is_ready() for c in clients):
-            assert time.monotonic() - t0 < timeout, "nodes did not come up"
-            rclpy.spin_once(node, timeout_sec=0.1)
+        wait_until(lambda: all(c.service_is_ready() for c in clients), timeout, "the nodes' reset services",
+                   step=lambda: rclpy.spin_once(node, timeout_sec=0.1))
     finally:
         node.destroy_node()
 

@@ -10,15 +10,18 @@ import importlib
 import re
 import subprocess
 import sys
+from typing import Any
 
 import pytest
+from waiting import poll_until
 
 from susp_ros.rosenv import exe_path, ros_env
 from susp_ros.topics import GRAPH_NODES, NODE_INTERFACES, absolute
 
 #: executable -> the modules whose SPECS are its parameters (setup.py's entry points)
 EXECUTABLES = {n: (f"susp_ros.nodes.{n}",) for n in
-               ("road_profile", "plant", "controller", "iso_metrics", "optimizer", "evaluator", "recorder", "player")}
+               ("road_profile", "plant", "controller", "iso_metrics", "optimizer", "evaluator", "recorder", "player",
+                "car_view")}
 EXECUTABLES["graph_container"] = tuple(f"susp_ros.nodes.{n}" for n in GRAPH_NODES)
 
 
@@ -81,8 +84,6 @@ _STANDARD = re.compile(r"^/(rosout|parameter_events)$|/(describe|get|list|set)_p
 
 def test_help_topics_are_the_running_nodes_topics(graph):
     """The four graph nodes' publishers, subscriptions, services, clients and action servers (rclpy graph API)."""
-    import time
-
     import rclpy
     from rclpy.action import get_action_server_names_and_types_by_node
 
@@ -98,12 +99,13 @@ def test_help_topics_are_the_running_nodes_topics(graph):
             if kind == "calls" and name == "plant":
                 want = {(f"/{n}/reset_episode", "susp_interfaces/srv/ResetEpisode")
                         for n in ("road_profile", "controller", "iso_metrics")}
-            t0 = time.monotonic()
-            while True:
-                got = {(n, t[0]) for n, t in query(name, "/") if not _STANDARD.search(n) and "/_action/" not in n}
-                if got >= want or time.monotonic() - t0 > 10:
-                    break
-                rclpy.spin_once(node, timeout_sec=0.1)
+
+            def seen(query: Any = query, name: str = name) -> set[tuple[str, str]]:
+                return {(n, t[0]) for n, t in query(name, "/") if not _STANDARD.search(n) and "/_action/" not in n}
+
+            poll_until(lambda seen=seen, want=want: seen() >= want, 10,
+                       step=lambda: rclpy.spin_once(node, timeout_sec=0.1))
+            got = seen()
             if kind == "subscribes":  # rclpy's TimeSource subscribes /clock when use_sim_time is set
                 got -= {("/clock", "rosgraph_msgs/msg/Clock")} - want
             assert got == want, (name, kind, got, want)

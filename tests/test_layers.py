@@ -27,7 +27,7 @@ RANK = {
 }
 #: rank of each module (or subpackage) of the core, lowest first: imports go to strictly lower ranks only
 CORE_RANK = {
-    "rules": 0,
+    "rules": 0, "jit": 0,
     "params": 1, "iso2631": 1, "road": 1, "discretize": 1,
     "model": 2,
     "control": 3, "lqr": 3, "metrics": 3, "scene": 3,

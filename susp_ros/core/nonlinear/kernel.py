@@ -16,11 +16,12 @@ the linear stepper's.  Importing this module imports numba; nothing else in the 
 """
 from __future__ import annotations
 
-import types
 from collections.abc import Callable
 
 import numba
 import numpy as np
+
+from ..jit import njit_variant
 
 __all__ = ["kernel"]
 
@@ -210,8 +211,5 @@ def _block(  # noqa: C901 - the compiled loop nest, kept whole for numba
 def kernel(parallel: bool) -> Callable[..., None]:
     """The compiled block stepper (``cache=True``), threaded over designs or not."""
     if parallel not in _KERNELS:
-        name = "_block_parallel" if parallel else "_block_serial"
-        fn = types.FunctionType(_block.__code__, _block.__globals__, name)
-        fn.__qualname__ = name
-        _KERNELS[parallel] = numba.njit(cache=True, nogil=True, parallel=parallel)(fn)
+        _KERNELS[parallel] = njit_variant(_block, "_block_parallel" if parallel else "_block_serial", parallel)
     return _KERNELS[parallel]

@@ -8,13 +8,14 @@ Importing this module imports numba; nothing else in the package does.
 """
 from __future__ import annotations
 
-import types
 from collections.abc import Callable
 from typing import Any, cast
 
 import numba
 import numpy as np
 from numba.cpython.unsafe.tuple import tuple_setitem as _tuple_setitem
+
+from ..jit import njit_variant
 
 __all__ = ["kernel"]
 
@@ -186,9 +187,5 @@ def _episode(  # noqa: C901 - the compiled kernel: one loop nest per design, kep
 def kernel(parallel: bool) -> Callable[..., None]:
     """The compiled kernel (``cache=True``), threaded over designs or not."""
     if parallel not in _KERNELS:
-        # a distinct function object (own qualname, so its own cache file) for each build
-        name = "_episode_parallel" if parallel else "_episode_serial"
-        fn = types.FunctionType(_episode.__code__, _episode.__globals__, name)
-        fn.__qualname__ = name
-        _KERNELS[parallel] = numba.njit(cache=True, nogil=True, parallel=parallel)(fn)
+        _KERNELS[parallel] = njit_variant(_episode, "_episode_parallel" if parallel else "_episode_serial", parallel)
     return _KERNELS[parallel]

@@ -135,7 +135,12 @@ def episode_config_from_flat(flat: dict[str, Any], **kw: Any) -> EpisodeConfig:
             continue
         if not k.startswith(known) and k not in kw:
             raise ConfigError(f"unknown parameter {k!r}; expected vehicle.*, road.*, lqr.* or design.* keys")
-    vehicle = vehicle_from_mapping({k: v for k, v in flat.items() if k.startswith("vehicle.")})
+    from .core.nonlinear import OPTION_KEYS, car_options_from_mapping
+
+    # the nonlinear car's elements are vehicle.* keys too, but not fields of Vehicle (which refuses them)
+    vehicle = vehicle_from_mapping({k: v for k, v in flat.items() if k.startswith("vehicle.") and k not in OPTION_KEYS})
+    if "options" not in kw:
+        kw["options"] = car_options_from_mapping(flat)
     road = road_from_flat(flat, vehicle.a, vehicle.b) if any(k.startswith("road.") for k in flat) else None
     r = flat.get("lqr.r", 1.0)  # validated by EpisodeConfig (core.rules, the nodes' words)
     groups = lqr_groups(flat)
@@ -146,11 +151,52 @@ def episode_config_from_flat(flat: dict[str, Any], **kw: Any) -> EpisodeConfig:
     return EpisodeConfig(vehicle=vehicle, road=road, lqr_log_weights=tuple(log_weights(groups)), lqr_r=r, **kw)
 
 
+def _curves_from(flat: dict[str, Any], base: Path) -> dict[str, Any]:
+    """A parameter file's keys with its curve files' paths relative to the file's folder."""
+    from .core.nonlinear import OPTION_KEYS
+
+    out = dict(flat)
+    for k in OPTION_KEYS:
+        v = out.get(k)
+        if k.endswith(("_curve_front", "_curve_rear")) and isinstance(v, str) and v:
+            out[k] = str(base / v)
+    return out
+
+
+def car_option_flags(args: argparse.Namespace) -> dict[str, Any]:
+    """``vehicle.<option>`` values of the repeatable ``--car-option KEY=VALUE`` flags (the nonlinear car).
+
+    Raises
+    ------
+    ConfigError
+        A malformed ``KEY=VALUE`` or a key that is not an option of the car
+        (:data:`~susp_ros.core.nonlinear.OPTION_KEYS`).
+    """
+    import yaml
+
+    from .core.nonlinear import OPTION_KEYS
+
+    out: dict[str, Any] = {}
+    for item in getattr(args, "car_option", None) or []:
+        key, sep, val = str(item).partition("=")
+        key = key.strip()
+        name = key if key.startswith("vehicle.") else f"vehicle.{key}"
+        if not sep or not key:
+            raise ConfigError(f"--car-option expects KEY=VALUE, got {item!r}")
+        if name not in OPTION_KEYS:
+            raise ConfigError(f"--car-option {key!r} is not an option of the car; valid: "
+                              + ", ".join(k[len("vehicle."):] for k in OPTION_KEYS))
+        value = yaml.load(val, Loader=yaml_loader())  # noqa: S506 - a SafeLoader subclass; as a file reads it
+        out[name] = val if value is None else value
+    return out
+
+
 def episode_config_from_args(args: argparse.Namespace) -> EpisodeConfig:
     """The episode of ``susp eval`` / ``freq``: the parameter files, then the flags (road flags too)."""
     flat: dict[str, Any] = {}
     for f in args.params_file:
-        flat.update(load_params_file(f))
+        flat.update(_curves_from(load_params_file(f), Path(f).parent))
+    flat.update(car_option_flags(args))
     spectral = getattr(args, "method", "time") == "spectral"
     flat = road_flat(args, flat, default_type="iso8608" if spectral else "paper")
     law, given = controller_from_args(args)

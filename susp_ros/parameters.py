@@ -215,6 +215,7 @@ def _car_rows() -> list[ParamSpec]:
     for k, val in Vehicle().as_dict().items():
         rule = RULES[f"vehicle.{k}"]
         rows.append(_core(f"vehicle.{k}", float(val), f"{rule.text} [{rule.unit}]", nodes=car))
+    rows += _option_rows()
     rows += [_core(f"design.{n}", float(PAPER_DESIGNS[DEFAULT_DESIGN].as_dict()[n]),
                    Design.describe(n).replace("(", "[").replace(")", "]")
                    + f" (paper Table 2 bounds [{DESIGN_BOUNDS[n][0]:g}, {DESIGN_BOUNDS[n][1]:g}]: outside them a "
@@ -233,6 +234,32 @@ def _car_rows() -> list[ParamSpec]:
                        nodes=("controller",), flag="--controller-param", commands=(*_BATCH, "sim"))
              for law, qs in LAW_PARAMS.items() for q in qs]
     return rows
+
+
+def _option_rows() -> list[ParamSpec]:
+    """The nonlinear car's elements (``vehicle.<option>``, :mod:`susp_ros.core.nonlinear`), every one off by
+    default; the batch evaluator's (the plant node does not step them yet), ``--car-option KEY=VALUE``."""
+    from dataclasses import fields
+
+    from .core.nonlinear import CarOptions
+
+    out: list[ParamSpec] = []
+    kw: dict[str, Any] = {"nodes": ("evaluator",), "flag": "--car-option", "commands": ("eval", "optimize")}
+    for f in fields(CarOptions):
+        name = f"vehicle.{f.name}"
+        if f.name == "tyre_liftoff":
+            out.append(ParamSpec(name, False, "unilateral tyre: it pushes, never pulls, and a wheel that leaves "
+                                 "the road flies until it lands", **kw))
+        elif f.name.endswith(("_curve_front", "_curve_rear")):
+            kind, _, axle = f.name.partition("_curve_")
+            what = ("damper force per unit of the design's c against the extension rate (m/s; negative = bump)"
+                    if kind == "damper" else "spring force per unit of the design's k against the extension (m)")
+            out.append(ParamSpec(name, "", f"{axle} {kind} curve: CSV file of x, y points, the {what}, "
+                                 "piecewise linear through (0, 0); empty = the linear element", **kw))
+        else:
+            rule = RULES[name]
+            out.append(_core(name, float(f.default), f"{rule.text} [{rule.unit}]", **kw))  # type: ignore[arg-type]
+    return out
 
 
 def _node_rows() -> list[ParamSpec]:
@@ -539,6 +566,12 @@ def add_flags(p: argparse.ArgumentParser, command: str, *, only: Iterable[str] |
             continue
         s = same[0]
         dest = flag.lstrip("-").replace("-", "_")
+        if flag == "--car-option":
+            p.add_argument(flag, action="append", default=[], metavar="KEY=VALUE", dest=dest,
+                           help=f"an element of the nonlinear car, vehicle.KEY (e.g. tyre_liftoff=true, "
+                                f"bump_stop_k_front=50000; may repeat; {len(same)} keys with units in the README's "
+                                "parameter table; default every element off: the linear car)")
+            continue
         if flag in ("--road-param", "--controller-param"):
             family = "road.<type>.KEY" if flag == "--road-param" else "<law>.KEY"
             ex = next(r for r in same if isinstance(r.default, float))

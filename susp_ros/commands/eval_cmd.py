@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 from typing import Any
 
 from ..config import add_episode_arguments, episode_config_from_args
@@ -38,11 +39,31 @@ def run(args: argparse.Namespace) -> int:
     r = evaluate_one(design, cfg)
     r["design_name"] = label
     warn_episode(cfg, design.as_array(), "eval")
+    if r.get("error"):
+        r = failed_result(r)
+    if args.json:  # the table holds them otherwise
+        for line in r.get("validity") or []:
+            print(f"susp eval: warning: {line}", file=sys.stderr)
     if args.json:
         print(json.dumps(r, indent=2))
     else:
         print(format_table(r))
+    if r.get("error"):
+        print(f"susp eval: error: the episode failed: {r['error']}", file=sys.stderr)
+        return 1
     return 0
+
+
+def failed_result(r: dict[str, Any]) -> dict[str, Any]:
+    """A failed episode's result: every metric, g and the objective ``None`` (no number stands for it)."""
+    from ..core.evaluate import EPISODE_KEYS, RESULT_KEYS
+
+    out = dict(r)
+    for k in (*RESULT_KEYS, *EPISODE_KEYS):
+        if k in out and k not in ("feasible", "validity"):
+            out[k] = None
+    out["feasible"] = False
+    return out
 
 
 def warn_episode(cfg: Any, x: Any, command: str) -> list[str]:
@@ -92,11 +113,15 @@ def format_table(r: dict[str, Any]) -> str:
     if r.get("controller"):
         c = r["controller"]
         lines.append(f"  controller {c['name']}" + "".join(f", {k}={v:g}" for k, v in c["params"].items()))
+    if r.get("error"):  # a failed episode: no metric, no verdict
+        lines.append(f"  FAILED: {r['error']}")
+        lines.append("  no metric is reported (the episode has none) and no comfort verdict")
+        return "\n".join(lines)
     lines += row_lines(r, _ROWS)
     lines.append(f"  comfort (ISO 2631-1): {comfort_label(r['seat_wrms'])}")
     lines.append(feasible_line(r))
+    for line in r.get("validity") or []:
+        lines.append(f"  {line}")
     if r.get("out_of_bounds"):
         lines.append(f"  outside the paper's Table 2 bounds: {', '.join(r['out_of_bounds'])}")
-    if r.get("error"):
-        lines.append(f"  error: {r['error']}")
     return "\n".join(lines)

@@ -17,17 +17,31 @@ import numpy as np
 
 from ..errors import ParameterError, SuspError
 from .control import LawDescription
-from .metrics import CORNER_KEYS, DIVERGED, FAILED_OBJECTIVE, METRIC_KEYS, NEEDED_OUTPUTS, EpisodeAccumulator
+from .metrics import (
+    CORNER_KEYS,
+    DIVERGED,
+    FAILED_OBJECTIVE,
+    METRIC_KEYS,
+    NEEDED_OUTPUTS,
+    EpisodeAccumulator,
+    static_wheel_loads,
+)
 from .model import outputs
+from .nonlinear import nonlinear_metrics
 from .params import DESIGN_BOUNDS, DESIGN_NAMES, Design, design_matrix, design_reasons, out_of_bounds
 from .plan import MODES, EpisodeConfig, EpisodePlan
 from .road import sample_road
 from .simulate import HAVE_FUSED, fused_modal_metrics, modal_response, stepper_response
 
 __all__ = ["MODES", "METHODS", "EpisodeConfig", "EpisodePlan", "BatchResult", "evaluate_plan", "DesignResult",
-           "evaluate", "evaluate_one", "result_to_json", "RESULT_KEYS"]
+           "evaluate", "evaluate_one", "result_to_json", "RESULT_KEYS", "CONTACT_RESULT_KEYS", "EPISODE_KEYS",
+           "validity_lines"]
 
 RESULT_KEYS: tuple[str, ...] = METRIC_KEYS + CORNER_KEYS + ("g", "objective", "feasible")
+#: the per-wheel contact keys of a simulated episode's result (:class:`~susp_ros.core.nonlinear.Contact`)
+CONTACT_RESULT_KEYS: tuple[str, ...] = ("time_airborne", "liftoffs", "gap_max", "first_liftoff_t")
+#: the keys a simulated episode's result has beyond :data:`RESULT_KEYS` (not :func:`metrics_from_states`'s)
+EPISODE_KEYS: tuple[str, ...] = (*CONTACT_RESULT_KEYS, "validity")
 
 
 class _DesignResultKeys(TypedDict):
@@ -80,13 +94,22 @@ class DesignResult(_DesignResultKeys, total=False):
 
     Units as in :mod:`~susp_ros.core.metrics`; the per-corner lists in corner
     order FL, RL, FR, RR.  The keys are :data:`RESULT_KEYS`, ``design``,
-    ``out_of_bounds``, ``mode``, ``error`` and, in an active episode whose law is
-    known, ``controller`` (a test keeps them equal).  (``total=False`` rather than
+    ``out_of_bounds``, ``mode``, ``error``, in an active episode whose law is
+    known, ``controller`` (a test keeps them equal), and from a simulated episode (not
+    :func:`metrics_from_states`) the contact keys and ``validity``.  (``total=False`` rather than
     ``NotRequired``: Python 3.11 does not see ``NotRequired`` in a postponed annotation.)
     """
 
     #: the control law of an active episode (absent when passive or unknown)
     controller: LawDescription
+    #: per wheel (FL, RL, FR, RR): time in the air (s), lift-offs, largest gap (m), first lift-off (s, None:
+    #: never); with ``vehicle.tyre_liftoff`` off they say when the linear tyre pulled the wheel down
+    time_airborne: list[float]
+    liftoffs: list[float]
+    gap_max: list[float]
+    first_liftoff_t: list[float | None]
+    #: one line per way the model was not true to the car (empty: valid), each naming the option that models it
+    validity: list[str]
 
 
 @dataclass
@@ -114,6 +137,10 @@ class BatchResult:
         out["g"] = [float(v) for v in m["g"][p]]
         out["objective"] = float(m["objective"][p])
         out["feasible"] = bool(m["feasible"][p])
+        if "validity" in m:
+            for k in CONTACT_RESULT_KEYS:
+                out[k] = [None if np.isnan(v) else float(v) for v in m[k][p]]
+            out["validity"] = list(m["validity"][p])
         out["design"] = {n: float(self.designs[p, j]) for j, n in enumerate(DESIGN_NAMES)}
         out["out_of_bounds"] = out_of_bounds(self.designs[p])[0]
         out["mode"] = self.mode
@@ -194,6 +221,7 @@ def evaluate(designs: Design | Sequence[Design] | np.ndarray, cfg: EpisodeConfig
         metrics[k] = np.concatenate([p[k] for p in parts])
     for p in np.where(bad)[0]:
         errors[p] = refused[p]
+        metrics["validity"][p] = []
         metrics["objective"][p] = FAILED_OBJECTIVE
         metrics["feasible"][p] = False
         metrics["ok"][p] = False
@@ -223,7 +251,7 @@ def _evaluate_isolated(plan: EpisodePlan, q: np.ndarray, method: str, parallel: 
                 [p[1][0] for p in parts])
 
 
-def evaluate_plan(plan: EpisodePlan, q: np.ndarray, method: str = "auto",
+def evaluate_plan(plan: EpisodePlan, q: np.ndarray, method: str = "auto",  # noqa: C901 - the engines in order
                   parallel: bool = True) -> tuple[dict[str, np.ndarray], list[str | None]]:
     """Every metric of the plan's P designs on the road samples ``q`` (N+1, 4): (metrics, errors).
 
@@ -245,7 +273,14 @@ def evaluate_plan(plan: EpisodePlan, q: np.ndarray, method: str = "auto",
         raise ParameterError("the modal method needs a linear law (not semi_skyhook) at the plant rate "
                              "and no force limit")
     redo = np.ones(P, dtype=bool)
-    if use_modal and HAVE_FUSED and method != "modal-numpy":
+    watch: _Watch | None = None
+    if not plan.options.linear or (plan.nonlinear is not None and method == "auto"):
+        # the nonlinear car (an element on) and a nonlinear law: the compiled stepper of core.nonlinear
+        watch = _Watch(plan, q)
+        acc, watch.contact = nonlinear_metrics(plan.car, q, _car_law(plan), every=plan.every,
+                                               limit=plan.force_limit, fs=plan.fs, parallel=parallel, watch=watch)
+        redo[:] = False
+    elif use_modal and HAVE_FUSED and method != "modal-numpy":
         ok, ymax, stats, fin, fstats = fused_modal_metrics(
             plan.disc, q, K, Cx, Dq, Df, force_rows=acc.force_rows, skip_rows=acc.jerk_rows,
             acc_rows=acc.acc_rows, jerk_rows=acc.jerk_rows, sos=acc.filter_sos, fs=plan.fs, nt=acc.window,
@@ -270,12 +305,187 @@ def evaluate_plan(plan: EpisodePlan, q: np.ndarray, method: str = "auto",
             acc = sub_acc
     with np.errstate(over="ignore", invalid="ignore"):
         res = acc.result(plan.model, plan.limits)
+    # refused designs and growing responses (decided from the episode itself, not from a threshold)
+    loads = static_wheel_loads(plan.model)
+    for p in range(P):
+        if errors[p] is None:
+            errors[p] = _static_load_reason(plan, loads[p]) or _growth_reason(plan, p)
+    failed = failed | np.array([e is not None for e in errors], dtype=bool)
     bad = failed | ~res["ok"]
     res["objective"] = np.where(bad, FAILED_OBJECTIVE, res["objective"])
     res["feasible"] = res["feasible"] & ~bad
     for p in np.where(bad & ~failed)[0]:
-        errors[p] = "response diverged or is not finite"
+        errors[p] = "the response is not finite (it overflowed: the episode diverged)"
+    if watch is None:  # a linear car: what the linear tyre and the missing stops did, where they may have acted
+        watch = _linear_watch(plan, q, res, ~bad, parallel)
+    res.update(watch.results(res, ~bad))
     return res, errors
+
+
+def _car_law(plan: EpisodePlan) -> Any:
+    """What :func:`~susp_ros.core.nonlinear.nonlinear_metrics` takes as the law: the gain, the nonlinear law, None."""
+    return plan.K if plan.K is not None else plan.law
+
+
+def _static_load_reason(plan: EpisodePlan, loads: np.ndarray) -> str | None:
+    """Why a design whose static wheel loads are not all positive (and finite) cannot be simulated, or None."""
+    v = plan.vehicle
+    weight = 9.80665 * (v.mp + v.m + 2.0 * v.m_front + 2.0 * v.m_rear)
+    if np.all(np.isfinite(loads)) and np.all(loads > 0.0):
+        if abs(float(loads.sum()) - weight) <= 1e-6 * weight:
+            return None
+        return (f"refused: the static wheel loads sum to {loads.sum():.6g} N, not the car's weight {weight:.6g} N: "
+                "the design's springs leave the static equilibrium ill-posed")
+    i = int(np.argmin(np.where(np.isfinite(loads), loads, -np.inf)))
+    return (f"refused: the static load of wheel {WHEELS[i]} is {loads[i]:.4g} N, not positive: this design's "
+            "springs cannot hold the car up at its ride height")
+
+
+def _growth_reason(plan: EpisodePlan, p: int) -> str | None:
+    """Why design ``p``'s response grows (an unstable closed loop of a linear episode), or None.
+
+    For a linear car under a linear law without force limit the episode is the linear recursion
+    ``x[k + e] = M x[k] + (road terms)`` over one controller period ``e``: it grows from any excitation
+    (round-off included) when the spectral radius of ``M`` exceeds 1.  Other episodes are decided by
+    their finiteness alone.
+    """
+    K = plan.K
+    if K is None or plan.force_limit is not None or not plan.options.linear or plan.nonlinear is not None:
+        return None
+    if plan.lqr_errors[p] is not None:
+        return None
+    d = plan.disc
+    Phi, Gd = d.Phi[p], d.Gd[p]
+    Pe = np.eye(Phi.shape[0])
+    S = np.zeros_like(Phi)
+    for _ in range(plan.every):
+        S = S + Pe
+        Pe = Phi @ Pe
+    with np.errstate(all="ignore"):
+        M = Pe - S @ Gd @ K[p]
+        if not np.all(np.isfinite(M)):
+            return "the closed loop is not finite (the law's gain overflows): the episode diverged"
+        rho = float(np.max(np.abs(np.linalg.eigvals(M))))
+    if rho <= 1.0 + 1e-9:
+        return None
+    per_s = np.log(rho) * plan.fs / plan.every
+    return (f"the closed loop is unstable at the controller rate (spectral radius {rho:.6g} per update: the "
+            f"response grows as exp({per_s:.3g} t)); the episode diverged")
+
+
+#: wheel names in the model's corner order
+WHEELS: tuple[str, ...] = ("FL", "RL", "FR", "RR")
+
+
+class _Watch:
+    """What the blocks of a car episode show beyond the metrics: signed travel extremes, the contact force.
+
+    ``travel`` (P, 4, 2): min and max suspension extension (m); ``load_ratio`` (P, 4): max
+    ``|N - W| / W`` of the tyre's contact force N (0 while airborne) against the static load W;
+    ``contact``: :class:`~susp_ros.core.nonlinear.Contact`.
+    """
+
+    def __init__(self, plan: EpisodePlan, q: np.ndarray, idx: np.ndarray | None = None) -> None:
+        self.plan = plan
+        self.idx = np.arange(plan.size) if idx is None else idx
+        self.q = q
+        self.qd = np.vstack([np.diff(q, axis=0), np.diff(q, axis=0)[-1:]]) * plan.fs
+        n = len(self.idx)
+        self.travel = np.zeros((n, 4, 2))
+        self.load_ratio = np.zeros((n, 4))
+        self.contact: Any = None
+
+    def __call__(self, k0: int, X: np.ndarray, F: np.ndarray, Fc: np.ndarray) -> None:
+        car = self.car
+        nb = X.shape[2]
+        s = np.einsum("ij,pjk->pik", car.Cs, X)
+        self.travel[:, :, 0] = np.minimum(self.travel[:, :, 0], s.min(axis=2))
+        self.travel[:, :, 1] = np.maximum(self.travel[:, :, 1], s.max(axis=2))
+        if car.options.tyre_liftoff:
+            v = car.model.vehicle
+            d = X[:, car.iw, :] - self.q[k0:k0 + nb].T
+            rate = X[:, car.ivw, :] - self.qd[k0:k0 + nb].T
+            W = car.wgap[:, :, None] * v.kt
+            n = W - v.kt * d - v.ct * rate
+            n = np.where((d > car.wgap[:, :, None]) | (n < 0.0), 0.0, n)
+            np.maximum(self.load_ratio, (np.abs(n - W) / W).max(axis=2), out=self.load_ratio)
+
+    @property
+    def car(self) -> Any:
+        return self.plan.car
+
+    def results(self, res: dict[str, np.ndarray], ok: np.ndarray) -> dict[str, np.ndarray]:
+        """The contact keys, the tyre load ratio of the contact force (lift-off on) and ``validity``."""
+        P = len(res["seat_wrms"])
+        out: dict[str, np.ndarray] = {k: np.zeros((P, 4)) for k in CONTACT_RESULT_KEYS}
+        out["first_liftoff_t"][:] = np.nan
+        travel = np.zeros((P, 4, 2))
+        if self.contact is not None:
+            for k in CONTACT_RESULT_KEYS:
+                out[k][self.idx] = getattr(self.contact, k)
+            travel[self.idx] = self.travel
+        o = self.plan.options
+        if o.tyre_liftoff and self.contact is not None:
+            out["tyre_load_ratio_max"] = res["tyre_load_ratio_max"].copy()
+            out["tyre_load_ratio_max"][self.idx] = self.load_ratio
+        stops = o.stops()
+        val = np.empty(P, dtype=object)
+        for p in range(P):
+            val[p] = validity_lines(o.linear, o.tyre_liftoff, stops, out["first_liftoff_t"][p], travel[p]) \
+                if ok[p] else []
+        out["validity"] = val
+        return out
+
+
+def validity_lines(linear: bool, liftoff_on: bool, stops: np.ndarray, first_liftoff: np.ndarray,
+                   travel: np.ndarray) -> list[str]:
+    """One line per way the episode's model was not true to the car, each naming the option that models it.
+
+    ``first_liftoff`` (4,) s (NaN: never), ``travel`` (4, 2) min and max extension (m), ``stops`` (4, 6) as
+    :meth:`~susp_ros.core.nonlinear.CarOptions.stops`.
+    """
+    what = "linear model invalid" if linear else "model invalid"
+    out = []
+    axle = ("front", "rear", "front", "rear")
+    if not liftoff_on:
+        off = [i for i in range(4) if np.isfinite(first_liftoff[i])]
+        if off:
+            wheels = ", ".join(f"{'wheel ' if j == 0 else ''}{WHEELS[i]} would lift off at t = {first_liftoff[i]:.3g} s"
+                               for j, i in enumerate(off))
+            out.append(f"{what}: {wheels} (the tyre pulled the wheel down; vehicle.tyre_liftoff models lift-off)")
+    for end, col, sign in (("bump", 0, -1.0), ("rebound", 3, 1.0)):
+        beyond = []
+        for i in range(4):
+            reach = sign * travel[i, 0 if sign < 0 else 1]
+            if reach > stops[i, col] and stops[i, col + 1] == 0.0 and stops[i, col + 2] == 0.0:
+                beyond.append(i)
+        if beyond:
+            txt = ", ".join(f"{WHEELS[i]} {sign * travel[i, 0 if sign < 0 else 1]:.3g} m" for i in beyond)
+            keys = sorted({f"vehicle.{end}_stop_k_{axle[i]}" for i in beyond})
+            out.append(f"{what}: {end} travel beyond the {end} stop clearance "
+                       f"({', '.join(f'{stops[i, col]:g} m' for i in beyond[:1])}) at {txt}, with no stop "
+                       f"({' / '.join(keys)} models it)")
+    return out
+
+
+def _linear_watch(plan: EpisodePlan, q: np.ndarray, res: dict[str, np.ndarray], ok: np.ndarray,
+                  parallel: bool) -> _Watch:
+    """The contact and travel of a linear episode: zero unless the metrics say a wheel may have lifted off
+    (``tyre_load_ratio_max > 1``) or the travel passed a stop clearance; those designs are run again
+    through the car's stepper with every element off (the linear car) to find when and how far."""
+    stops = plan.options.stops()
+    lim = np.minimum(stops[:, 0], stops[:, 3])
+    may = ok & (np.any(res["tyre_load_ratio_max"] > 1.0, axis=1) | np.any(res["travel_max"] > lim, axis=1))
+    idx = np.where(may)[0]
+    if len(idx) == 0:
+        return _Watch(plan, q, idx)
+    sub = plan.subset(idx)
+    w = _Watch(sub, q)
+    w.idx = idx
+    with np.errstate(over="ignore", invalid="ignore"):
+        _, w.contact = nonlinear_metrics(sub.car, q, _car_law(sub), every=plan.every, limit=plan.force_limit,
+                                         fs=plan.fs, parallel=parallel, watch=w)
+    return w
 
 
 def evaluate_one(design: Design, cfg: EpisodeConfig | None = None, **kw: Any) -> DesignResult:

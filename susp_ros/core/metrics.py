@@ -75,8 +75,10 @@ __all__ = [
 G_COUNT = 17
 #: objective reported for a diverging or failed episode (large, finite)
 FAILED_OBJECTIVE = 1.0e9
-#: any output beyond this magnitude (SI units: m, m/s^2, N ...) means the response diverged
-DIVERGED = 1.0e8
+#: the magnitude of an output at or beyond which the response counts as diverged: none but infinity (NaN
+#: too), so a finite response, however large, is computed (a 1e6 m bump's 1.9e8 m/s^2); a growing one is
+#: found from the episode's own closed loop (:func:`susp_ros.core.evaluate.evaluate_plan`)
+DIVERGED = float("inf")
 
 #: scalar metrics (Table 3 and ISO 2631-1 extras)
 METRIC_KEYS: tuple[str, ...] = (
@@ -261,7 +263,7 @@ class EpisodeAccumulator:
         # max |y| as max(max y, -min y): two reductions, no |y| temporary; NaN propagates
         ymax = np.maximum(y.max(axis=2), -y.min(axis=2))
         with np.errstate(invalid="ignore"):
-            fin = (ymax < DIVERGED).all(axis=1)  # False for NaN, inf and a blown-up response
+            fin = (ymax < DIVERGED).all(axis=1)  # False for NaN and inf
         self._finite &= fin
         np.maximum(self._max, ymax, out=self._max)
         acc = y[:, _ACC_ROWS, :]

@@ -63,6 +63,7 @@ from .control import ControlLaw, LawDescription, law_params, make_law
 from .discretize import DiscreteModel, discretize_model
 from .metrics import Limits
 from .model import OUT, FullCarModel, build_model, output_matrices
+from .nonlinear import CarOptions, NonlinearCar
 from .params import Design, Vehicle, design_matrix
 from .road import PaperDoubleDepression, Road, sample_road
 from .rules import LOG_WEIGHT_RULE, WK_RATE_OK_HZ, require
@@ -91,6 +92,9 @@ class EpisodeConfig:
     lqr_log_weights : (16,) log10 diagonal of the LQR state weight
     lqr_r : float, control weight (1/N^2 scale), default 1
     limits : Limits, constraint limits and alpha
+    options : CarOptions, the nonlinear car's elements (:mod:`~susp_ros.core.nonlinear`; default: every one
+        off, the linear car bit for bit)
+    substeps : int, integration steps per plant step of the nonlinear car (>= 1), default 1
     """
 
     vehicle: Vehicle = field(default_factory=Vehicle)
@@ -105,6 +109,8 @@ class EpisodeConfig:
     lqr_log_weights: tuple[float, ...] = tuple(lqr_mod.log_weights())
     lqr_r: float = 1.0
     limits: Limits = field(default_factory=Limits)
+    options: CarOptions = field(default_factory=CarOptions)
+    substeps: int = 1
 
     def __post_init__(self) -> None:
         if self.mode not in MODES:
@@ -121,6 +127,9 @@ class EpisodeConfig:
             if why:
                 raise ParameterError(why)
         _hold(self.fs, self.controller_rate)
+        _substeps(self.substeps)
+        if not isinstance(self.options, CarOptions):
+            raise ParameterError(f"options = {self.options!r} must be a CarOptions")
         if self.road is None:
             object.__setattr__(self, "road", PaperDoubleDepression(a=self.vehicle.a, b=self.vehicle.b))
         params = law_params(self.controller, dict(self.controller_params))  # raises on a bad law or value
@@ -170,6 +179,13 @@ class EpisodeConfig:
         return replace(self, **kw)
 
 
+def _substeps(n: Any) -> int:
+    """``n`` if it is an integer >= 1 (the nonlinear car's integration steps per plant step), else raise."""
+    if isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 1:
+        raise ParameterError(f"substeps = {n!r} must be an integer >= 1 (integration steps per plant step)")
+    return int(n)
+
+
 def _hold(fs: float, controller_rate: float) -> int:
     """Plant steps per controller update; raises unless the controller rate divides the plant rate."""
     for name, v in (("plant rate", fs), ("controller_rate", controller_rate)):
@@ -199,6 +215,8 @@ class EpisodePlan:
     duration : episode length (s);  force_limit : actuator limit (N) or None
     limits : constraint limits and alpha of the metrics
     lqr_weights : (16,) or (P, 16) log10 LQR state weights, None without an LQR;  lqr_r : its control weight
+    options : the nonlinear car's elements (every one off: the linear car);  substeps : its integration
+        steps per plant step;  ``car`` (built on first use) is its :class:`~susp_ros.core.nonlinear.NonlinearCar`
     """
 
     vehicle: Vehicle
@@ -215,6 +233,8 @@ class EpisodePlan:
     limits: Limits
     lqr_weights: np.ndarray | None = None
     lqr_r: float = 1.0
+    options: CarOptions = field(default_factory=CarOptions)
+    substeps: int = 1
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -222,7 +242,8 @@ class EpisodePlan:
               law: str | None = "lqr", law_values: Mapping[str, Any] | None = None,
               lqr_log_weights: Any = None, lqr_r: float = 1.0, fs: float = 1000.0,
               controller_rate: float | None = None, duration: float = 10.0, force_limit: float | None = None,
-              limits: Limits | None = None, plant_given: bool = False) -> EpisodePlan:
+              limits: Limits | None = None, plant_given: bool = False, options: CarOptions | None = None,
+              substeps: int = 1) -> EpisodePlan:
         """The plan of P designs.
 
         Parameters
@@ -240,6 +261,8 @@ class EpisodePlan:
         limits : constraint limits (default :class:`~susp_ros.core.metrics.Limits`)
         plant_given : the designs are already the plant's: a semi-active law checks that their
             dampers are its ``c_min`` instead of replacing them (the controller node)
+        options : the nonlinear car's elements (default: every one off);  substeps : its integration steps
+            per plant step
 
         Raises
         ------
@@ -274,7 +297,8 @@ class EpisodePlan:
             ctl = replace(ctl, K=np.where(failed[:, None, None], 0.0, K))
         return cls(vehicle=vehicle, mode=mode, designs=x, plant=plant, model=model, law=ctl, lqr_errors=errors,
                    fs=float(fs), every=every, duration=float(duration), force_limit=force_limit,
-                   limits=limits if limits is not None else Limits(), lqr_weights=weights, lqr_r=float(lqr_r))
+                   limits=limits if limits is not None else Limits(), lqr_weights=weights, lqr_r=float(lqr_r),
+                   options=CarOptions() if options is None else options, substeps=_substeps(substeps))
 
     def rebuilt(self, idx: Any = None, designs: np.ndarray | None = None) -> EpisodePlan:
         """The plan built afresh (model, LQR, discretisation) for the designs ``idx`` only, or for other
@@ -290,7 +314,8 @@ class EpisodePlan:
         return EpisodePlan.build(self.vehicle, x, mode=self.mode, law=None if self.law is None else self.law.name,
                                  law_values=vals, lqr_log_weights=w, lqr_r=self.lqr_r, fs=self.fs,
                                  controller_rate=self.fs / self.every, duration=self.duration,
-                                 force_limit=self.force_limit, limits=self.limits)
+                                 force_limit=self.force_limit, limits=self.limits, options=self.options,
+                                 substeps=self.substeps)
 
     @classmethod
     def from_config(cls, cfg: EpisodeConfig, designs: Design | Sequence[Design] | np.ndarray, *,
@@ -305,7 +330,8 @@ class EpisodePlan:
         return cls.build(cfg.vehicle, designs, mode=cfg.mode, law=cfg.controller, law_values=vals,
                          lqr_log_weights=cfg.lqr_log_weights if lqr_log_weights is None else lqr_log_weights,
                          lqr_r=cfg.lqr_r, fs=cfg.fs, controller_rate=cfg.controller_rate, duration=cfg.duration,
-                         force_limit=cfg.force_limit, limits=cfg.limits)
+                         force_limit=cfg.force_limit, limits=cfg.limits, options=cfg.options,
+                         substeps=cfg.substeps)
 
     @classmethod
     def for_plant(cls, vehicle: Vehicle, design: Design, mode: str, rate: float, duration: float, *,
@@ -358,6 +384,12 @@ class EpisodePlan:
         """The model discretised exactly at the plant step (FOH road, road rate included; ZOH force)."""
         return discretize_model(self.model, 1.0 / self.fs)
 
+    @functools.cached_property
+    def car(self) -> NonlinearCar:
+        """The nonlinear car of the plant's designs at the plant step (:mod:`~susp_ros.core.nonlinear`),
+        built on first use: the engine of an episode with an element on or a nonlinear law."""
+        return NonlinearCar(self.model, self.options, self.dt, self.substeps)
+
     @property
     def K(self) -> np.ndarray | None:
         """(P, 4, 16) gain of a linear law (``F = -K x``), None when passive or nonlinear."""
@@ -376,7 +408,7 @@ class EpisodePlan:
     @property
     def lti(self) -> bool:
         """True when the closed loop is linear time-invariant at the plant rate (the modal paths apply)."""
-        return self.every == 1 and self.force_limit is None and self.nonlinear is None
+        return self.every == 1 and self.force_limit is None and self.nonlinear is None and self.options.linear
 
     def require_gains(self) -> None:
         """Raise :class:`~susp_ros.errors.LQRDesignError` with the first design's LQR failure, if any."""

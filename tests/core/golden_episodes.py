@@ -162,7 +162,8 @@ def compare(ref: Any, new: Any, path: str = "", rtol: float = 1e-12) -> list[str
     """Differences of two JSON trees: numbers at ``rtol`` relative to the largest magnitude of their list."""
     bad: list[str] = []
     if isinstance(ref, dict):
-        if not isinstance(new, dict) or set(ref) != set(new):
+        # keys added since the fixture was recorded (issue 19: contact, validity) are new results, not changes
+        if not isinstance(new, dict) or not set(ref) <= set(new):
             return [f"{path}: keys {sorted(ref)} != {sorted(new) if isinstance(new, dict) else type(new)}"]
         for k in ref:
             bad += compare(ref[k], new[k], f"{path}/{k}", rtol)

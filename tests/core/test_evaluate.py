@@ -15,6 +15,7 @@ import pytest
 
 from susp_ros.core import lqr as lqr_mod
 from susp_ros.core.evaluate import (
+    EPISODE_KEYS,
     RESULT_KEYS,
     EpisodeConfig,
     evaluate,
@@ -242,7 +243,8 @@ def test_metrics_from_states_equals_evaluate_one(kw):
     ref = evaluate_one(d, cfg)
     assert_metrics_close(again, ref, 1e-9)
     assert again["feasible"] == ref["feasible"]
-    assert set(again) == set(ref) - {"controller"}  # recorded forces: the law is not known there
+    # recorded forces: the law is not known there; contact and validity are the simulated episode's
+    assert set(again) == set(ref) - {"controller", *EPISODE_KEYS}
 
 
 def test_time_history_outputs_are_consistent():
@@ -376,7 +378,8 @@ ISSUE_KEYS = {"seat_wrms", "body_wrms", "seat_acc_max", "body_acc_max", "seat_di
 #: extras the command adds on top (ISO 2631-1 values, degrees, ride frequencies, bookkeeping)
 EXTRA_KEYS = {"pitch_max_deg", "roll_max_deg", "front_ride_freq_hz", "rear_ride_freq_hz", "seat_mtvv",
               "seat_vdv", "seat_crest_factor", "body_mtvv", "body_vdv", "tyre_load_ratio_max", "mode", "error",
-              "design_name", "out_of_bounds", "actuator_force_rms", "actuator_power_mean", "actuator_power_max"}
+              "design_name", "out_of_bounds", "actuator_force_rms", "actuator_power_mean", "actuator_power_max",
+              *EPISODE_KEYS}  # issue 19: per wheel contact and the model's validity
 CORNER4 = {"travel_max", "wheel_disp_max", "tyre_defl_max", "actuator_force_max", "tyre_load_ratio_max",
            "actuator_force_rms", "actuator_power_mean", "actuator_power_max"}
 

@@ -28,8 +28,19 @@ def golden():
                                   "spectral_metrics"])
 def test_numbers_are_those_recorded_before_the_plan(values, golden, part):
     assert set(values[part]) == set(golden[part])
-    bad = compare(golden[part], values[part], part)
+    bad = []
+    for case in golden[part]:
+        # issue 19: the semi-active skyhook's default engine is the nonlinear car's compiled stepper (numba
+        # loops) instead of the numpy stepper: the same recursion summed in another order, measured up to 1.0e-11
+        # relative (the objective, through the jerk's difference quotient); the numpy path ("stepper") stays
+        # at 1e-12
+        rtol = SEMI_RTOL if part == "evaluate" and case.startswith("semi_skyhook") and case.endswith("/auto") \
+            else 1e-12
+        bad += compare(golden[part][case], values[part][case], f"{part}/{case}", rtol)
     assert not bad, f"{len(bad)} differences, first: {bad[:5]}"
+
+
+SEMI_RTOL = 1e-10
 
 
 def test_the_comparison_sees_a_change(golden):

@@ -9,7 +9,15 @@ import scipy.signal
 
 from susp_ros.core import iso2631
 from susp_ros.core.control import clip_forces, force_limit, make_law, state_feedback
-from susp_ros.core.evaluate import RESULT_KEYS, DesignResult, EpisodeConfig, evaluate, evaluate_one, time_histories
+from susp_ros.core.evaluate import (
+    EPISODE_KEYS,
+    RESULT_KEYS,
+    DesignResult,
+    EpisodeConfig,
+    evaluate,
+    evaluate_one,
+    time_histories,
+)
 from susp_ros.core.metrics import backward_jerk
 from susp_ros.core.model import OUT, build_model, output_matrices, outputs
 from susp_ros.core.params import PAPER_DESIGNS, Vehicle
@@ -116,11 +124,11 @@ def test_force_law_and_clip():
 # ---------------------------------------------------------------------------
 def test_design_result_type_names_every_key_a_result_has():
     keys = DesignResult.__required_keys__ | DesignResult.__optional_keys__
-    assert keys == set(RESULT_KEYS) | {"design", "out_of_bounds", "mode", "error", "controller"}
-    assert DesignResult.__optional_keys__ == {"controller"}
+    assert keys == set(RESULT_KEYS) | {"design", "out_of_bounds", "mode", "error", "controller", *EPISODE_KEYS}
+    assert DesignResult.__optional_keys__ == {"controller", *EPISODE_KEYS}
     passive = evaluate_one(GA_P, EpisodeConfig(duration=1.0))
     active = evaluate_one(GA_A, EpisodeConfig(mode="active", duration=1.0))
-    assert set(passive) == DesignResult.__required_keys__
+    assert set(passive) == DesignResult.__required_keys__ | set(EPISODE_KEYS)
     assert set(active) == keys
     for r in (passive, active):
         assert all(type(r[k]) is float for k in ("seat_wrms", "seat_vdv", "objective"))

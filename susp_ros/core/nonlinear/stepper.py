@@ -240,8 +240,13 @@ def corrected_outputs(Cx: np.ndarray, Dq: np.ndarray, Df: np.ndarray, force_rows
 def nonlinear_metrics(car: NonlinearCar, q: np.ndarray, law: ControlLaw | np.ndarray | None = None, *,
                       every: int = 1, limit: float | None = None, fs: float | None = None,
                       parallel: bool = True, block: int = 1000,
-                      command: np.ndarray | None = None) -> tuple[EpisodeAccumulator, Contact]:
-    """The episode's :class:`EpisodeAccumulator` (its ``result(car.model)`` gives every metric) and contact."""
+                      command: np.ndarray | None = None,
+                      watch: Callable[[int, np.ndarray, np.ndarray, np.ndarray], None] | None = None,
+                      ) -> tuple[EpisodeAccumulator, Contact]:
+    """The episode's :class:`EpisodeAccumulator` (its ``result(car.model)`` gives every metric) and contact.
+
+    ``watch(k0, X, F, Fc)``, if given, also sees every block (as ``on_block`` of :func:`nonlinear_response`).
+    """
     fs = 1.0 / car.dt if fs is None else fs
     Cx, Dq, Df = output_matrices(car.model)
     rows = list(NEEDED_OUTPUTS)
@@ -251,6 +256,8 @@ def nonlinear_metrics(car: NonlinearCar, q: np.ndarray, law: ControlLaw | np.nda
 
     def take(k0: int, X: np.ndarray, F: np.ndarray, Fc: np.ndarray) -> None:
         acc.update(corrected_outputs(Cx, Dq, Df, frows, X, q[k0:k0 + X.shape[2]].T, F, Fc))
+        if watch is not None:
+            watch(k0, X, F, Fc)
 
     with np.errstate(over="ignore", invalid="ignore"):
         contact = nonlinear_response(car, q, take, law, every=every, limit=limit, block=block, parallel=parallel,

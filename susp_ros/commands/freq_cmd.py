@@ -113,6 +113,9 @@ def run_spectral_eval(args: argparse.Namespace) -> int:
     road = spectral_road(args, cfg)
     r = spectral_metrics(plan, road).one(0)
     r["design_name"] = label
+    if not cfg.options.linear:
+        r["linearised"] = linearisation_note(cfg.options)
+        print(f"susp eval: warning: {r['linearised']}", file=sys.stderr)
     if args.json:
         print(json.dumps(r, indent=2))
     else:
@@ -155,9 +158,25 @@ def format_spectral(r: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
+def linearisation_note(options: Any) -> str:
+    """What the frequency domain makes of the nonlinear car's elements that are on (one line)."""
+    on = ", ".join(sorted(options.describe()))
+    return ("--method spectral uses the linearisation: the frequency domain is linear, so of the elements on ("
+            f"{on}) the stops and tyre lift-off do not act (inactive at the static ride height), the damper and "
+            "spring curves are replaced by the design's coefficients and the actuator is ideal; --method time "
+            "simulates them")
+
+
 def run_spectral_optimize(args: argparse.Namespace) -> int:
     """``susp optimize --objective spectral``: GA / SA in this process on the spectral evaluator."""
+    from ..config import car_option_flags
+    from ..core.nonlinear import car_options_from_mapping
     from ..optim.spectral import optimize_spectral
+
+    options = car_options_from_mapping(car_option_flags(args))
+    if not options.linear:
+        print(f"susp optimize: warning: {linearisation_note(options).replace('--method', '--objective')}",
+              file=sys.stderr)
 
     road = spectral_road(args, None)  # the paper's vehicle, default LQR weights
     s = optimize_spectral(args.method, args.mode, args.seed, args.budget, road, with_lqr=args.with_lqr,

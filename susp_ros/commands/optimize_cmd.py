@@ -63,12 +63,15 @@ def optimize(  # noqa: C901 - the command's steps in order: every check before a
         duration: float = 10.0,
         log: str | None = None, resume: str | None = None, log_dir: str | Path | None = None,
         progress: Any = None, timeout: float = 3600.0,
-        bounds: dict[str, tuple[float, float]] | None = None, road: dict[str, Any] | None = None) -> dict[str, Any]:
+        bounds: dict[str, tuple[float, float]] | None = None, road: dict[str, Any] | None = None,
+        car: dict[str, Any] | None = None) -> dict[str, Any]:
     """Run one optimisation through the nodes; return the optimizer's JSON summary.
 
     ``budget`` None is the paper's (:data:`~susp_ros.optim.runner.DEFAULT_BUDGET`, 2000);
     ``bounds`` overrides the Table 2 bounds of some design variables; ``road`` (``road.type``,
     ``road.<type>.<key>``) replaces the paper's road on the evaluators (batch) or the road_profile nodes (graph).
+    ``car`` (``vehicle.<option>`` values, :mod:`~susp_ros.core.nonlinear`) puts the nonlinear car's elements on
+    the evaluators (batch back-end only: the graph's plant does not step them yet).
     ``evaluators=0`` (batch back-end) starts no evaluator: the optimizer discovers the evaluator nodes
     of this process's ROS domain whose fully qualified name matches ``evaluator_pattern`` and waits for
     ``min_evaluators`` of them.  ``graphs=N`` (graph back-end) starts N graphs in namespaces /g0 ... and
@@ -93,6 +96,11 @@ def optimize(  # noqa: C901 - the command's steps in order: every check before a
 
     # everything that can be checked here is checked before any process starts
     require("duration", duration)
+    if car:
+        from ..core.nonlinear import car_options_from_mapping
+        if not car_options_from_mapping(car).linear and backend != "batch":  # a bad option raises here too
+            raise ConfigError("--car-option: the graph back-end's plant does not step the nonlinear car yet; "
+                              "use --backend batch")
     for name, value, least in (("seed", seed, 0), ("pop_size", pop_size, 0), ("evaluators", evaluators, 0),
                                ("min_evaluators", min_evaluators, 1), ("graphs", graphs, 1)):
         if isinstance(value, bool) or not isinstance(value, int) or value < least:
@@ -146,7 +154,7 @@ def optimize(  # noqa: C901 - the command's steps in order: every check before a
         if backend == "batch":
             for n in names:
                 g.procs[n] = NodeProcess("evaluator", g._args(["-r", f"__node:={n}", "-p", f"duration:={duration}",
-                                                               *_road_overrides(road)]),
+                                                               *_road_overrides(road), *_road_overrides(car)]),
                                          g.env, logs / f"{n}.log")
         if not (resume or log):
             stamp = time.strftime("%Y%m%d-%H%M%S")
@@ -203,7 +211,8 @@ def _road_overrides(road: dict[str, Any] | None) -> list[str]:
     """``-p road.<...>:=value`` arguments (strings JSON-quoted, read back as strings by rcl's YAML)."""
     out: list[str] = []
     for k, v in (road or {}).items():
-        out += ["-p", f"{k}:={json.dumps(v) if isinstance(v, str) else repr(v)}"]
+        text = json.dumps(v) if isinstance(v, str | bool) else repr(v)
+        out += ["-p", f"{k}:={text}"]
     return out
 
 
@@ -227,6 +236,19 @@ def _road_from_args(args: argparse.Namespace) -> dict[str, Any] | None:
     return flat
 
 
+def _car_from_args(args: argparse.Namespace) -> dict[str, Any] | None:
+    """The ``--car-option`` flags as ``vehicle.<option>`` parameters (None without any); curve paths absolute."""
+    from ..config import car_option_flags
+
+    car = car_option_flags(args)
+    for k, v in car.items():
+        if k.endswith(("_curve_front", "_curve_rear")) and isinstance(v, str) and v:
+            car[k] = str(Path(v).resolve())  # the evaluators may run elsewhere than this directory
+        elif isinstance(v, int) and not isinstance(v, bool):
+            car[k] = float(v)  # a double parameter of the node: rcl refuses an integer for it
+    return car or None
+
+
 def _start_client(g: Any) -> None:
     import os
 
@@ -248,7 +270,7 @@ def run(args: argparse.Namespace) -> int:
                  discovery_timeout=args.discovery_timeout, graphs=args.graphs,
                  pop_size=args.pop_size, with_lqr=args.with_lqr, controller=args.controller or "lqr",
                  duration=args.duration, log=args.log, resume=args.resume, progress=bar,
-                 bounds=parse_bounds(args.bounds), road=_road_from_args(args))
+                 bounds=parse_bounds(args.bounds), road=_road_from_args(args), car=_car_from_args(args))
     bar.close()
     best = dict(s["best"])
     best["optimization"] = {k: s[k] for k in ("method", "seed", "budget", "pop_size", "n_evals", "n_new",

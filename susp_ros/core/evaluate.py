@@ -307,9 +307,10 @@ def evaluate_plan(plan: EpisodePlan, q: np.ndarray, method: str = "auto",  # noq
         res = acc.result(plan.model, plan.limits)
     # refused designs and growing responses (decided from the episode itself, not from a threshold)
     loads = static_wheel_loads(plan.model)
+    grows = _growth_reasons(plan)
     for p in range(P):
         if errors[p] is None:
-            errors[p] = _static_load_reason(plan, loads[p]) or _growth_reason(plan, p)
+            errors[p] = _static_load_reason(plan, loads[p]) or grows[p]
     failed = failed | np.array([e is not None for e in errors], dtype=bool)
     bad = failed | ~res["ok"]
     res["objective"] = np.where(bad, FAILED_OBJECTIVE, res["objective"])
@@ -341,8 +342,8 @@ def _static_load_reason(plan: EpisodePlan, loads: np.ndarray) -> str | None:
             "springs cannot hold the car up at its ride height")
 
 
-def _growth_reason(plan: EpisodePlan, p: int) -> str | None:
-    """Why design ``p``'s response grows (an unstable closed loop of a linear episode), or None.
+def _growth_reasons(plan: EpisodePlan) -> list[str | None]:
+    """Per design, why its response grows (an unstable closed loop of a linear episode), or None.
 
     For a linear car under a linear law without force limit the episode is the linear recursion
     ``x[k + e] = M x[k] + (road terms)`` over one controller period ``e``: it grows from any excitation
@@ -350,27 +351,31 @@ def _growth_reason(plan: EpisodePlan, p: int) -> str | None:
     their finiteness alone.
     """
     K = plan.K
+    out: list[str | None] = [None] * plan.size
     if K is None or plan.force_limit is not None or not plan.options.linear or plan.nonlinear is not None:
-        return None
-    if plan.lqr_errors[p] is not None:
-        return None
+        return out
     d = plan.disc
-    Phi, Gd = d.Phi[p], d.Gd[p]
-    Pe = np.eye(Phi.shape[0])
-    S = np.zeros_like(Phi)
+    Pe = np.broadcast_to(np.eye(d.Phi.shape[1]), d.Phi.shape).copy()
+    S = np.zeros_like(d.Phi)
     for _ in range(plan.every):
-        S = S + Pe
-        Pe = Phi @ Pe
+        S += Pe
+        Pe = d.Phi @ Pe
     with np.errstate(all="ignore"):
-        M = Pe - S @ Gd @ K[p]
-        if not np.all(np.isfinite(M)):
-            return "the closed loop is not finite (the law's gain overflows): the episode diverged"
-        rho = float(np.max(np.abs(np.linalg.eigvals(M))))
-    if rho <= 1.0 + 1e-9:
-        return None
-    per_s = np.log(rho) * plan.fs / plan.every
-    return (f"the closed loop is unstable at the controller rate (spectral radius {rho:.6g} per update: the "
-            f"response grows as exp({per_s:.3g} t)); the episode diverged")
+        M = Pe - S @ d.Gd @ K
+        fin = np.all(np.isfinite(M), axis=(1, 2))
+        rho = np.full(plan.size, np.inf)
+        if fin.any():
+            rho[fin] = np.abs(np.linalg.eigvals(M[fin])).max(axis=1)
+    for p in np.where(rho > 1.0 + 1e-9)[0]:
+        if plan.lqr_errors[p] is not None:
+            continue
+        if not fin[p]:
+            out[p] = "the closed loop is not finite (the law's gain overflows): the episode diverged"
+            continue
+        per_s = np.log(rho[p]) * plan.fs / plan.every
+        out[p] = (f"the closed loop is unstable at the controller rate (spectral radius {rho[p]:.6g} per update: the "
+                  f"response grows as exp({per_s:.3g} t)); the episode diverged")
+    return out
 
 
 #: wheel names in the model's corner order

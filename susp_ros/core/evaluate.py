@@ -27,7 +27,7 @@ from .metrics import (
     static_wheel_loads,
 )
 from .model import outputs
-from .nonlinear import nonlinear_metrics
+from .nonlinear import corrected_outputs, nonlinear_metrics, nonlinear_response
 from .params import DESIGN_BOUNDS, DESIGN_NAMES, Design, design_matrix, design_reasons, out_of_bounds
 from .plan import MODES, EpisodeConfig, EpisodePlan
 from .road import sample_road
@@ -526,13 +526,25 @@ def time_histories(design: Design, cfg: EpisodeConfig | None = None) -> tuple[np
     plan.require_gains()
     Cx, Dq, Df = plan.output_rows()
     t, q, _ = sample_road(cfg.the_road, cfg.duration, cfg.fs)
-    xs, fs_ = [], []
-    for _, X, F in stepper_response(plan.disc, q, plan.controller()):
-        xs.append(X[0])
-        fs_.append(F[0])
+    xs, fs_, fcs = [], [], []
+    if plan.options.linear:
+        for _, X, F in stepper_response(plan.disc, q, plan.controller()):
+            xs.append(X[0])
+            fs_.append(F[0])
+    else:  # the nonlinear car: its compiled stepper, and the elements' forces in the output equation
+        def take(k0: int, X: np.ndarray, F: np.ndarray, Fc: np.ndarray) -> None:
+            xs.append(X[0].copy())
+            fs_.append(F[0].copy())
+            fcs.append(Fc[0].copy())
+
+        nonlinear_response(plan.car, q, take, _car_law(plan), every=plan.every, limit=plan.force_limit)
     X = np.concatenate(xs, axis=1)
     F = np.concatenate(fs_, axis=1)
-    Y = outputs(Cx[0], Dq[0], Df[0], X, q.T, F)
+    if fcs:
+        frows = [OUTPUT_NAMES.index(f"force_{i}") for i in range(1, 5)]
+        Y = corrected_outputs(Cx, Dq, Df, np.array(frows), X[None], q.T, F[None], np.concatenate(fcs, axis=1)[None])[0]
+    else:
+        Y = outputs(Cx[0], Dq[0], Df[0], X, q.T, F)
     out = {n: Y[i] for i, n in enumerate(OUTPUT_NAMES)}
     out["seat_jerk"] = backward_jerk(out["seat_acc"], cfg.fs)
     out["body_jerk"] = backward_jerk(out["body_acc"], cfg.fs)

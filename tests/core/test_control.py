@@ -164,7 +164,7 @@ def test_semi_skyhook_with_c_min_equal_c_max_is_the_passive_damper_exactly():
     c = 1800.0
     cfg = EpisodeConfig(mode="active", controller="semi_skyhook", duration=3.0,
                         controller_params=(("c_min", c), ("c_max", c), ("c_sky", 4000.0)))
-    r = evaluate([DESIGN], cfg)
+    r = evaluate([DESIGN], cfg, method="stepper")  # the numpy stepper: bit for bit the passive one
     passive = Design(**{**DESIGN.as_dict(), "cf": c, "cr": c})
     ref = evaluate([passive], EpisodeConfig(duration=3.0), method="stepper").one(0)
     one = r.one(0)
@@ -173,6 +173,10 @@ def test_semi_skyhook_with_c_min_equal_c_max_is_the_passive_damper_exactly():
         assert one[k] == ref[k], k
     for k in CORNERS:
         assert one[k] == ref[k], k
+    # the default engine (issue 19: the nonlinear car's compiled stepper) sums in another order
+    fast = evaluate([DESIGN], cfg).one(0)
+    for k in SCALARS:
+        assert fast[k] == pytest.approx(ref[k], rel=1e-12, abs=1e-12), k
     assert one["actuator_force_max"] == [0.0] * 4
     _, y = time_histories(DESIGN, cfg)
     assert all(np.all(y[f"force_{i}"] == 0.0) for i in range(1, 5))

@@ -214,3 +214,16 @@ def test_a_design_without_positive_static_wheel_loads_is_refused():
     # the oracle of the healthy design: Newton's statics, the four loads carry the car's weight
     W = static_wheel_loads(build_model(V, [GA_P]))[0]
     assert W.sum() == pytest.approx(G * (V.mp + V.m + 2 * V.m_front + 2 * V.m_rear), rel=1e-9) and (W > 0).all()
+
+
+def test_time_histories_of_the_nonlinear_car_are_the_evaluators_episode():
+    """The histories with elements on give the evaluator's maxima (one engine, one output equation)."""
+    from susp_ros.core.evaluate import time_histories
+
+    cfg = EpisodeConfig(road=BUMP, duration=1.5, options=ON)
+    r = evaluate_one(GA_P, cfg)
+    _, y = time_histories(GA_P, cfg)
+    assert np.abs(y["seat_acc"]).max() == pytest.approx(r["seat_acc_max"], rel=1e-12)
+    assert [np.abs(y[f"travel_{i}"]).max() for i in range(1, 5)] == pytest.approx(r["travel_max"], rel=1e-12)
+    lin = time_histories(GA_P, cfg.replace(options=CarOptions()))[1]
+    assert np.abs(lin["seat_acc"] - y["seat_acc"]).max() > 1e-3  # the elements act

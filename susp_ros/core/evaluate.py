@@ -24,12 +24,11 @@ from .metrics import (
     METRIC_KEYS,
     NEEDED_OUTPUTS,
     EpisodeAccumulator,
-    static_wheel_loads,
 )
 from .model import outputs
 from .nonlinear import corrected_outputs, nonlinear_metrics, nonlinear_response
 from .params import DESIGN_BOUNDS, DESIGN_NAMES, Design, design_matrix, design_reasons, out_of_bounds
-from .plan import MODES, EpisodeConfig, EpisodePlan
+from .plan import MODES, WHEELS, EpisodeConfig, EpisodePlan
 from .road import sample_road
 from .simulate import HAVE_FUSED, fused_modal_metrics, modal_response, stepper_response
 
@@ -222,6 +221,8 @@ def evaluate(designs: Design | Sequence[Design] | np.ndarray, cfg: EpisodeConfig
     for p in np.where(bad)[0]:
         errors[p] = refused[p]
         metrics["validity"][p] = []
+        for k in CONTACT_RESULT_KEYS:  # the stand-in's: this design was not simulated
+            metrics[k][p] = np.nan if k == "first_liftoff_t" else 0.0
         metrics["objective"][p] = FAILED_OBJECTIVE
         metrics["feasible"][p] = False
         metrics["ok"][p] = False
@@ -306,11 +307,10 @@ def evaluate_plan(plan: EpisodePlan, q: np.ndarray, method: str = "auto",  # noq
     with np.errstate(over="ignore", invalid="ignore"):
         res = acc.result(plan.model, plan.limits)
     # refused designs and growing responses (decided from the episode itself, not from a threshold)
-    loads = static_wheel_loads(plan.model)
-    grows = _growth_reasons(plan)
+    refused, grows = plan.static_load_reasons(), plan.growth_reasons()
     for p in range(P):
         if errors[p] is None:
-            errors[p] = _static_load_reason(plan, loads[p]) or grows[p]
+            errors[p] = refused[p] or grows[p]
     failed = failed | np.array([e is not None for e in errors], dtype=bool)
     bad = failed | ~res["ok"]
     res["objective"] = np.where(bad, FAILED_OBJECTIVE, res["objective"])
@@ -328,58 +328,6 @@ def _car_law(plan: EpisodePlan) -> Any:
     return plan.K if plan.K is not None else plan.law
 
 
-def _static_load_reason(plan: EpisodePlan, loads: np.ndarray) -> str | None:
-    """Why a design whose static wheel loads are not all positive (and finite) cannot be simulated, or None."""
-    v = plan.vehicle
-    weight = 9.80665 * (v.mp + v.m + 2.0 * v.m_front + 2.0 * v.m_rear)
-    if np.all(np.isfinite(loads)) and np.all(loads > 0.0):
-        if abs(float(loads.sum()) - weight) <= 1e-6 * weight:
-            return None
-        return (f"refused: the static wheel loads sum to {loads.sum():.6g} N, not the car's weight {weight:.6g} N: "
-                "the design's springs leave the static equilibrium ill-posed")
-    i = int(np.argmin(np.where(np.isfinite(loads), loads, -np.inf)))
-    return (f"refused: the static load of wheel {WHEELS[i]} is {loads[i]:.4g} N, not positive: this design's "
-            "springs cannot hold the car up at its ride height")
-
-
-def _growth_reasons(plan: EpisodePlan) -> list[str | None]:
-    """Per design, why its response grows (an unstable closed loop of a linear episode), or None.
-
-    For a linear car under a linear law without force limit the episode is the linear recursion
-    ``x[k + e] = M x[k] + (road terms)`` over one controller period ``e``: it grows from any excitation
-    (round-off included) when the spectral radius of ``M`` exceeds 1.  Other episodes are decided by
-    their finiteness alone.
-    """
-    K = plan.K
-    out: list[str | None] = [None] * plan.size
-    if K is None or plan.force_limit is not None or not plan.options.linear or plan.nonlinear is not None:
-        return out
-    d = plan.disc
-    Pe = np.broadcast_to(np.eye(d.Phi.shape[1]), d.Phi.shape).copy()
-    S = np.zeros_like(d.Phi)
-    for _ in range(plan.every):
-        S += Pe
-        Pe = d.Phi @ Pe
-    with np.errstate(all="ignore"):
-        M = Pe - S @ d.Gd @ K
-        fin = np.all(np.isfinite(M), axis=(1, 2))
-        rho = np.full(plan.size, np.inf)
-        if fin.any():
-            rho[fin] = np.abs(np.linalg.eigvals(M[fin])).max(axis=1)
-    for p in np.where(rho > 1.0 + 1e-9)[0]:
-        if plan.lqr_errors[p] is not None:
-            continue
-        if not fin[p]:
-            out[p] = "the closed loop is not finite (the law's gain overflows): the episode diverged"
-            continue
-        per_s = np.log(rho[p]) * plan.fs / plan.every
-        out[p] = (f"the closed loop is unstable at the controller rate (spectral radius {rho[p]:.6g} per update: the "
-                  f"response grows as exp({per_s:.3g} t)); the episode diverged")
-    return out
-
-
-#: wheel names in the model's corner order
-WHEELS: tuple[str, ...] = ("FL", "RL", "FR", "RR")
 
 
 class _Watch:

@@ -61,7 +61,7 @@ from ..errors import LQRDesignError, ParameterError
 from . import lqr as lqr_mod
 from .control import ControlLaw, LawDescription, law_params, make_law
 from .discretize import DiscreteModel, discretize_model
-from .metrics import Limits
+from .metrics import Limits, static_wheel_loads
 from .model import OUT, FullCarModel, build_model, output_matrices
 from .nonlinear import CarOptions, NonlinearCar
 from .params import Design, Vehicle, design_matrix
@@ -72,6 +72,9 @@ from .simulate import Controller, Stepper
 __all__ = ["MODES", "EpisodeConfig", "EpisodePlan"]
 
 MODES = ("passive", "active")
+#: wheel names in the model's corner order
+WHEELS: tuple[str, ...] = ("FL", "RL", "FR", "RR")
+_G = 9.80665  # m/s^2, as core.metrics' static loads
 
 
 @dataclass(frozen=True)
@@ -409,6 +412,59 @@ class EpisodePlan:
     def lti(self) -> bool:
         """True when the closed loop is linear time-invariant at the plant rate (the modal paths apply)."""
         return self.every == 1 and self.force_limit is None and self.nonlinear is None and self.options.linear
+
+    def static_load_reasons(self) -> list[str | None]:
+        """Per design, why it is refused because its static wheel loads are not all positive (or do not
+        carry the car's weight: an ill-posed equilibrium), else None."""
+        loads = static_wheel_loads(self.model)
+        v = self.vehicle
+        weight = _G * (v.mp + v.m + 2.0 * v.m_front + 2.0 * v.m_rear)
+        out: list[str | None] = []
+        for w in loads:
+            if np.all(np.isfinite(w)) and np.all(w > 0.0):
+                out.append(None if abs(float(w.sum()) - weight) <= 1e-6 * weight else
+                           f"refused: the static wheel loads sum to {w.sum():.6g} N, not the car's weight "
+                           f"{weight:.6g} N: the design's springs leave the static equilibrium ill-posed")
+                continue
+            i = int(np.argmin(np.where(np.isfinite(w), w, -np.inf)))
+            out.append(f"refused: the static load of wheel {WHEELS[i]} is {w[i]:.4g} N, not positive: this "
+                       "design's springs cannot hold the car up at its ride height")
+        return out
+
+    def growth_reasons(self) -> list[str | None]:
+        """Per design, why its response grows (an unstable closed loop of a linear episode), else None.
+
+        For a linear car under a linear law without force limit the episode is the linear recursion
+        ``x[k + e] = M x[k] + (road terms)`` over one controller period ``e``: it grows from any
+        excitation (round-off included) when the spectral radius of ``M`` exceeds 1.  Other episodes
+        are decided by their finiteness alone; a design whose LQR failed has its own reason.
+        """
+        K = self.K
+        out: list[str | None] = [None] * self.size
+        if K is None or self.force_limit is not None or not self.options.linear or self.nonlinear is not None:
+            return out
+        d = self.disc
+        Pe = np.broadcast_to(np.eye(d.Phi.shape[1]), d.Phi.shape).copy()
+        S = np.zeros_like(d.Phi)
+        for _ in range(self.every):
+            S += Pe
+            Pe = d.Phi @ Pe
+        with np.errstate(all="ignore"):
+            M = Pe - S @ d.Gd @ K
+            fin = np.all(np.isfinite(M), axis=(1, 2))
+            rho = np.full(self.size, np.inf)
+            if fin.any():
+                rho[fin] = np.abs(np.linalg.eigvals(M[fin])).max(axis=1)
+        for p in np.where(rho > 1.0 + 1e-9)[0]:
+            if self.lqr_errors[p] is not None:
+                continue
+            if not fin[p]:
+                out[p] = "the closed loop is not finite (the law's gain overflows): the episode diverged"
+                continue
+            per_s = np.log(rho[p]) * self.fs / self.every
+            out[p] = (f"the closed loop is unstable at the controller rate (spectral radius {rho[p]:.6g} per "
+                      f"update: the response grows as exp({per_s:.3g} t)); the episode diverged")
+        return out
 
     def require_gains(self) -> None:
         """Raise :class:`~susp_ros.errors.LQRDesignError` with the first design's LQR failure, if any."""

@@ -122,3 +122,10 @@ def test_spectral_with_an_element_on_says_it_uses_the_linearisation():
     assert "uses the linearisation" in p.stderr
     plain = susp("eval", "--method", "spectral", "--json")
     assert "linearised" not in json.loads(plain.stdout) and "linearisation" not in plain.stderr
+
+
+def test_spectral_optimisation_with_an_element_on_says_it_uses_the_linearisation():
+    p = susp("optimize", "--objective", "spectral", "--method", "ga", "--budget", "20", "--pop-size", "10",
+             "--car-option", "bump_stop_k_front=50000", "--json")
+    assert p.returncode == 0, p.stderr
+    assert "--objective spectral uses the linearisation" in p.stderr and "vehicle.bump_stop_k_front" in p.stderr

@@ -178,6 +178,9 @@ def evaluate(designs: Design | Sequence[Design] | np.ndarray, cfg: EpisodeConfig
         "modal" uses the fused compiled kernel (:func:`~susp_ros.core.simulate.fused_modal_metrics`)
         when numba is installed, else the numpy path; "modal-numpy" always takes the numpy path
         (:func:`~susp_ros.core.simulate.modal_response` feeding the accumulator), the reference.
+        With an element of the car on (``cfg.options``) every method but the modal ones (which refuse it)
+        runs the nonlinear car's compiled stepper (:mod:`~susp_ros.core.nonlinear`); so does ``semi_skyhook``
+        under "auto" ("stepper": the numpy reference stepper, agreeing to ~1e-11 relative).
 
     parallel : the fused kernel runs the designs of a chunk on all numba threads
         (``NUMBA_NUM_THREADS``); results do not depend on it

@@ -61,8 +61,9 @@ from ..errors import LQRDesignError, ParameterError
 from . import lqr as lqr_mod
 from .control import ControlLaw, LawDescription, law_params, make_law
 from .discretize import DiscreteModel, discretize_model
-from .metrics import Limits
+from .metrics import Limits, static_wheel_loads
 from .model import OUT, FullCarModel, build_model, output_matrices
+from .nonlinear import CarOptions, NonlinearCar
 from .params import Design, Vehicle, design_matrix
 from .road import PaperDoubleDepression, Road, sample_road
 from .rules import LOG_WEIGHT_RULE, WK_RATE_OK_HZ, require
@@ -71,6 +72,9 @@ from .simulate import Controller, Stepper
 __all__ = ["MODES", "EpisodeConfig", "EpisodePlan"]
 
 MODES = ("passive", "active")
+#: wheel names in the model's corner order
+WHEELS: tuple[str, ...] = ("FL", "RL", "FR", "RR")
+_G = 9.80665  # m/s^2, as core.metrics' static loads
 
 
 @dataclass(frozen=True)
@@ -91,6 +95,9 @@ class EpisodeConfig:
     lqr_log_weights : (16,) log10 diagonal of the LQR state weight
     lqr_r : float, control weight (1/N^2 scale), default 1
     limits : Limits, constraint limits and alpha
+    options : CarOptions, the nonlinear car's elements (:mod:`~susp_ros.core.nonlinear`; default: every one
+        off, the linear car bit for bit)
+    substeps : int, integration steps per plant step of the nonlinear car (>= 1), default 1
     """
 
     vehicle: Vehicle = field(default_factory=Vehicle)
@@ -105,6 +112,8 @@ class EpisodeConfig:
     lqr_log_weights: tuple[float, ...] = tuple(lqr_mod.log_weights())
     lqr_r: float = 1.0
     limits: Limits = field(default_factory=Limits)
+    options: CarOptions = field(default_factory=CarOptions)
+    substeps: int = 1
 
     def __post_init__(self) -> None:
         if self.mode not in MODES:
@@ -121,6 +130,9 @@ class EpisodeConfig:
             if why:
                 raise ParameterError(why)
         _hold(self.fs, self.controller_rate)
+        _substeps(self.substeps)
+        if not isinstance(self.options, CarOptions):
+            raise ParameterError(f"options = {self.options!r} must be a CarOptions")
         if self.road is None:
             object.__setattr__(self, "road", PaperDoubleDepression(a=self.vehicle.a, b=self.vehicle.b))
         params = law_params(self.controller, dict(self.controller_params))  # raises on a bad law or value
@@ -170,6 +182,13 @@ class EpisodeConfig:
         return replace(self, **kw)
 
 
+def _substeps(n: Any) -> int:
+    """``n`` if it is an integer >= 1 (the nonlinear car's integration steps per plant step), else raise."""
+    if isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 1:
+        raise ParameterError(f"substeps = {n!r} must be an integer >= 1 (integration steps per plant step)")
+    return int(n)
+
+
 def _hold(fs: float, controller_rate: float) -> int:
     """Plant steps per controller update; raises unless the controller rate divides the plant rate."""
     for name, v in (("plant rate", fs), ("controller_rate", controller_rate)):
@@ -199,6 +218,8 @@ class EpisodePlan:
     duration : episode length (s);  force_limit : actuator limit (N) or None
     limits : constraint limits and alpha of the metrics
     lqr_weights : (16,) or (P, 16) log10 LQR state weights, None without an LQR;  lqr_r : its control weight
+    options : the nonlinear car's elements (every one off: the linear car);  substeps : its integration
+        steps per plant step;  ``car`` (built on first use) is its :class:`~susp_ros.core.nonlinear.NonlinearCar`
     """
 
     vehicle: Vehicle
@@ -215,6 +236,8 @@ class EpisodePlan:
     limits: Limits
     lqr_weights: np.ndarray | None = None
     lqr_r: float = 1.0
+    options: CarOptions = field(default_factory=CarOptions)
+    substeps: int = 1
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -222,7 +245,8 @@ class EpisodePlan:
               law: str | None = "lqr", law_values: Mapping[str, Any] | None = None,
               lqr_log_weights: Any = None, lqr_r: float = 1.0, fs: float = 1000.0,
               controller_rate: float | None = None, duration: float = 10.0, force_limit: float | None = None,
-              limits: Limits | None = None, plant_given: bool = False) -> EpisodePlan:
+              limits: Limits | None = None, plant_given: bool = False, options: CarOptions | None = None,
+              substeps: int = 1) -> EpisodePlan:
         """The plan of P designs.
 
         Parameters
@@ -240,6 +264,8 @@ class EpisodePlan:
         limits : constraint limits (default :class:`~susp_ros.core.metrics.Limits`)
         plant_given : the designs are already the plant's: a semi-active law checks that their
             dampers are its ``c_min`` instead of replacing them (the controller node)
+        options : the nonlinear car's elements (default: every one off);  substeps : its integration steps
+            per plant step
 
         Raises
         ------
@@ -274,7 +300,8 @@ class EpisodePlan:
             ctl = replace(ctl, K=np.where(failed[:, None, None], 0.0, K))
         return cls(vehicle=vehicle, mode=mode, designs=x, plant=plant, model=model, law=ctl, lqr_errors=errors,
                    fs=float(fs), every=every, duration=float(duration), force_limit=force_limit,
-                   limits=limits if limits is not None else Limits(), lqr_weights=weights, lqr_r=float(lqr_r))
+                   limits=limits if limits is not None else Limits(), lqr_weights=weights, lqr_r=float(lqr_r),
+                   options=CarOptions() if options is None else options, substeps=_substeps(substeps))
 
     def rebuilt(self, idx: Any = None, designs: np.ndarray | None = None) -> EpisodePlan:
         """The plan built afresh (model, LQR, discretisation) for the designs ``idx`` only, or for other
@@ -290,7 +317,8 @@ class EpisodePlan:
         return EpisodePlan.build(self.vehicle, x, mode=self.mode, law=None if self.law is None else self.law.name,
                                  law_values=vals, lqr_log_weights=w, lqr_r=self.lqr_r, fs=self.fs,
                                  controller_rate=self.fs / self.every, duration=self.duration,
-                                 force_limit=self.force_limit, limits=self.limits)
+                                 force_limit=self.force_limit, limits=self.limits, options=self.options,
+                                 substeps=self.substeps)
 
     @classmethod
     def from_config(cls, cfg: EpisodeConfig, designs: Design | Sequence[Design] | np.ndarray, *,
@@ -305,7 +333,8 @@ class EpisodePlan:
         return cls.build(cfg.vehicle, designs, mode=cfg.mode, law=cfg.controller, law_values=vals,
                          lqr_log_weights=cfg.lqr_log_weights if lqr_log_weights is None else lqr_log_weights,
                          lqr_r=cfg.lqr_r, fs=cfg.fs, controller_rate=cfg.controller_rate, duration=cfg.duration,
-                         force_limit=cfg.force_limit, limits=cfg.limits)
+                         force_limit=cfg.force_limit, limits=cfg.limits, options=cfg.options,
+                         substeps=cfg.substeps)
 
     @classmethod
     def for_plant(cls, vehicle: Vehicle, design: Design, mode: str, rate: float, duration: float, *,
@@ -358,6 +387,12 @@ class EpisodePlan:
         """The model discretised exactly at the plant step (FOH road, road rate included; ZOH force)."""
         return discretize_model(self.model, 1.0 / self.fs)
 
+    @functools.cached_property
+    def car(self) -> NonlinearCar:
+        """The nonlinear car of the plant's designs at the plant step (:mod:`~susp_ros.core.nonlinear`),
+        built on first use: the engine of an episode with an element on or a nonlinear law."""
+        return NonlinearCar(self.model, self.options, self.dt, self.substeps)
+
     @property
     def K(self) -> np.ndarray | None:
         """(P, 4, 16) gain of a linear law (``F = -K x``), None when passive or nonlinear."""
@@ -376,7 +411,60 @@ class EpisodePlan:
     @property
     def lti(self) -> bool:
         """True when the closed loop is linear time-invariant at the plant rate (the modal paths apply)."""
-        return self.every == 1 and self.force_limit is None and self.nonlinear is None
+        return self.every == 1 and self.force_limit is None and self.nonlinear is None and self.options.linear
+
+    def static_load_reasons(self) -> list[str | None]:
+        """Per design, why it is refused because its static wheel loads are not all positive (or do not
+        carry the car's weight: an ill-posed equilibrium), else None."""
+        loads = static_wheel_loads(self.model)
+        v = self.vehicle
+        weight = _G * (v.mp + v.m + 2.0 * v.m_front + 2.0 * v.m_rear)
+        out: list[str | None] = []
+        for w in loads:
+            if np.all(np.isfinite(w)) and np.all(w > 0.0):
+                out.append(None if abs(float(w.sum()) - weight) <= 1e-6 * weight else
+                           f"refused: the static wheel loads sum to {w.sum():.6g} N, not the car's weight "
+                           f"{weight:.6g} N: the design's springs leave the static equilibrium ill-posed")
+                continue
+            i = int(np.argmin(np.where(np.isfinite(w), w, -np.inf)))
+            out.append(f"refused: the static load of wheel {WHEELS[i]} is {w[i]:.4g} N, not positive: this "
+                       "design's springs cannot hold the car up at its ride height")
+        return out
+
+    def growth_reasons(self) -> list[str | None]:
+        """Per design, why its response grows (an unstable closed loop of a linear episode), else None.
+
+        For a linear car under a linear law without force limit the episode is the linear recursion
+        ``x[k + e] = M x[k] + (road terms)`` over one controller period ``e``: it grows from any
+        excitation (round-off included) when the spectral radius of ``M`` exceeds 1.  Other episodes
+        are decided by their finiteness alone; a design whose LQR failed has its own reason.
+        """
+        K = self.K
+        out: list[str | None] = [None] * self.size
+        if K is None or self.force_limit is not None or not self.options.linear or self.nonlinear is not None:
+            return out
+        d = self.disc
+        Pe = np.broadcast_to(np.eye(d.Phi.shape[1]), d.Phi.shape).copy()
+        S = np.zeros_like(d.Phi)
+        for _ in range(self.every):
+            S += Pe
+            Pe = d.Phi @ Pe
+        with np.errstate(all="ignore"):
+            M = Pe - S @ d.Gd @ K
+            fin = np.all(np.isfinite(M), axis=(1, 2))
+            rho = np.full(self.size, np.inf)
+            if fin.any():
+                rho[fin] = np.abs(np.linalg.eigvals(M[fin])).max(axis=1)
+        for p in np.where(rho > 1.0 + 1e-9)[0]:
+            if self.lqr_errors[p] is not None:
+                continue
+            if not fin[p]:
+                out[p] = "the closed loop is not finite (the law's gain overflows): the episode diverged"
+                continue
+            per_s = np.log(rho[p]) * self.fs / self.every
+            out[p] = (f"the closed loop is unstable at the controller rate (spectral radius {rho[p]:.6g} per "
+                      f"update: the response grows as exp({per_s:.3g} t)); the episode diverged")
+        return out
 
     def require_gains(self) -> None:
         """Raise :class:`~susp_ros.errors.LQRDesignError` with the first design's LQR failure, if any."""

@@ -26,6 +26,7 @@ from __future__ import annotations
 import contextlib
 import ctypes
 import faulthandler
+import io
 import os
 import signal
 import sys
@@ -204,7 +205,7 @@ class _ShutdownWatchdog:
         self._done = threading.Event()
         self._timer = _native_exit_timer(timeout + 1.0, code)
         if self._timer is not None:
-            faulthandler.dump_traceback_later(timeout + 0.5, exit=False)
+            _dump_stacks_later(timeout + 0.5)
         self._thread = threading.Thread(target=self._watch, args=(timeout, code, prog), name="shutdown_watchdog",
                                         daemon=True)
         self._thread.start()
@@ -225,6 +226,23 @@ class _ShutdownWatchdog:
             self._timer.cancel()
             faulthandler.cancel_dump_traceback_later()
             self._timer = None
+
+
+def _dump_stacks_later(delay: float) -> None:
+    """faulthandler's stack dump after ``delay`` s on the process's stderr, where it has a file descriptor.
+
+    Under a caller that replaced ``sys.stderr`` (pytest's capture, an in-process ``susp bag play``) the
+    dump goes to the original stderr, or nowhere: it must never raise, since the exit timer is armed
+    by then and would outlive a failed start of the watchdog.
+    """
+    for f in (sys.stderr, sys.__stderr__):
+        if f is None:
+            continue
+        try:
+            faulthandler.dump_traceback_later(delay, exit=False, file=f)
+            return
+        except (AttributeError, ValueError, OSError, io.UnsupportedOperation):
+            continue
 
 
 class _NativeTimer:

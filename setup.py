@@ -140,6 +140,7 @@ setup(
         ("share/ament_index/resource_index/packages", ["resource/" + PACKAGE]),
         ("share/" + PACKAGE, ["package.xml"]),
         ("share/" + PACKAGE + "/config", sorted(glob("config/*.yaml") + glob("config/*.xml") + glob("config/*.json")
+                                                + glob("config/*.csv")
                                                 + glob("config/*.rviz"))),
         ("share/" + PACKAGE + "/launch", sorted(glob("launch/*.launch.py"))),
     ],

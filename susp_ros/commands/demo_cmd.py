@@ -150,6 +150,12 @@ def run_demo(out: Path, *, seed: int = 1, scale: float = 1.0, record: bool = Tru
     freq_lines, freq_figs = frequency_study(out / "figures", optima.get("ga-passive", {}).get("best", {}).get("design"))
     figs += freq_figs
     timings["frequency domain (FRFs, spectral comfort A-E at 10-40 m/s)"] = time.monotonic() - t0
+    t0 = time.monotonic()
+    _say("the nonlinear car: lift-off, stops, asymmetric damper, actuator lag, a GA on each car")
+    from ..report_nonlinear import nonlinear_lines, nonlinear_study
+    freq_lines += nonlinear_lines(nonlinear_study(seed=seed))
+    timings["where the linear car stops being true (nonlinear car, batch evaluator, 2 small GAs)"] = \
+        time.monotonic() - t0
     timings["whole demo"] = time.monotonic() - t_all
     # figures are referenced relative to report.md
     rel = [Path("figures") / p.name for p in figs]

@@ -103,3 +103,12 @@ def test_the_damper_actuator_and_optimum_cells_are_the_evaluators(section):
     assert row["objective"] == _pair(on_lin["objective"], on_nl["objective"], ".4g")
     assert row["seat a_w (m/s^2)"] == _pair(on_lin["seat_wrms"], on_nl["seat_wrms"], ".3f")
     assert study["optim"]["nonlinear"]["n_evals"] == 8
+
+
+def test_the_section_renders_as_four_html_tables(section):
+    from susp_ros.report import _html
+
+    _, lines = section
+    page = _html("\n".join(["# report", "", *lines]))
+    assert page.count("<table>") == 4
+    assert "<h2>Where the linear car stops being true</h2>" in page

@@ -153,7 +153,7 @@ def run_demo(out: Path, *, seed: int = 1, scale: float = 1.0, record: bool = Tru
     t0 = time.monotonic()
     _say("the nonlinear car: lift-off, stops, asymmetric damper, actuator lag, a GA on each car")
     from ..report_nonlinear import nonlinear_lines, nonlinear_study
-    freq_lines += nonlinear_lines(nonlinear_study(seed=seed))
+    freq_lines += nonlinear_lines(nonlinear_study(seed=seed, budget=max(20, int(100 * scale))))
     timings["where the linear car stops being true (nonlinear car, batch evaluator, 2 small GAs)"] = \
         time.monotonic() - t0
     timings["whole demo"] = time.monotonic() - t_all

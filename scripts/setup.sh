@@ -79,6 +79,10 @@ from susp_ros.core.model import build_model
 from susp_ros.core.params import Vehicle
 from susp_ros.core.road import ISO8608Road
 spectral_metrics(build_model(Vehicle(), list(PAPER_DESIGNS.values())), ISO8608Road("C", 20.0), method="numba")
+from susp_ros.core.nonlinear import CarOptions
+for par in (True, False):  # the nonlinear car's compiled stepper (about a minute to compile from scratch)
+    evaluate(list(PAPER_DESIGNS.values()), EpisodeConfig(duration=1.0, options=CarOptions(tyre_liftoff=True)),
+             parallel=par)
 WARM
   mark package "$h"
 fi

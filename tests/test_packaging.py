@@ -70,7 +70,7 @@ def test_package_xml_installed():
 
 
 @pytest.mark.parametrize("sub,pattern", [("config", "*.yaml"), ("config", "*.xml"), ("config", "*.json"),
-                                         ("config", "*.rviz"), ("launch", "*.launch.py")])
+                                         ("config", "*.rviz"), ("config", "*.csv"), ("launch", "*.launch.py")])
 def test_config_and_launch_files_installed(sub, pattern):
     for f in sorted((ROOT / sub).glob(pattern)):
         installed = SHARE / sub / f.name

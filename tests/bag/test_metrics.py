@@ -21,7 +21,7 @@ from bagtest_util import child_env, recorder, run_helper, susp
 from susp_ros.bag.analysis import bag_metrics, load_states
 from susp_ros.bag.process import wait_for_bag
 from susp_ros.bag.reader import BagReader
-from susp_ros.core.evaluate import EpisodeConfig, evaluate_one, metrics_from_states, time_histories
+from susp_ros.core.evaluate import EPISODE_KEYS, EpisodeConfig, evaluate_one, metrics_from_states, time_histories
 from susp_ros.core.params import load_design
 
 DURATION = 3.0
@@ -86,7 +86,7 @@ def test_bag_metrics_equal_core(episode_bag: Path) -> None:
     got = bag_metrics(episode_bag)
     assert got.pop("design_name") == episode_bag.name
     _close(got, from_states)
-    for k in ("error", "design_name"):
+    for k in ("error", "design_name", *EPISODE_KEYS):  # contact and validity: the batch evaluator's only (issue 19)
         batch.pop(k, None)
     _close({k: got[k] for k in batch if k != "error"}, {k: batch[k] for k in batch if k != "error"})
 

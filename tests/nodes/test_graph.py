@@ -13,13 +13,16 @@ from itertools import pairwise
 import pytest
 from waiting import poll_until
 
-from susp_ros.core.evaluate import EpisodeConfig, evaluate_one
+from susp_ros.core.evaluate import EPISODE_KEYS, EpisodeConfig, evaluate_one
 from susp_ros.core.params import PAPER_DESIGNS
 
 
 def _compare(live: dict, batch: dict, rtol: float = 1e-9) -> None:
+    # the per-wheel contact and validity keys (issue 19) are the batch evaluator's only: EpisodeResult does
+    # not carry them yet, so a graph result lacks exactly those
+    assert set(batch) - set(live) <= {"controller", *EPISODE_KEYS}, set(batch) - set(live)
     for k, v in batch.items():
-        if k in ("design", "mode", "error", "controller"):
+        if k in ("design", "mode", "error", "controller", *EPISODE_KEYS):
             continue
         a = live[k]
         if isinstance(v, list):

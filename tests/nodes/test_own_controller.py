@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 from nodetest_util import batch_and_graph_trials, compare_live_batch
 
-from susp_ros.core import evaluate as ev
+from susp_ros.core import plan as plan_mod
 from susp_ros.core.evaluate import EpisodeConfig, evaluate_one
 from susp_ros.core.params import PAPER_DESIGNS
 
@@ -43,7 +43,7 @@ def test_example_pd_controller_in_place_of_the_controller(tmp_path, monkeypatch)
 
     def gains(A, G, w, r=1.0):  # noqa: ANN001, ARG001
         return np.broadcast_to(K, (A.shape[0], 4, 16)).copy(), [None] * A.shape[0]
-    monkeypatch.setattr(ev.lqr_mod, "lqr_gains", gains)
+    monkeypatch.setattr(plan_mod.lqr_mod, "lqr_gains", gains)  # the plan designs every LQR
     batch = evaluate_one(DESIGN, EpisodeConfig(mode="active", duration=2.0))
     compare_live_batch(live, batch)
     assert min(live["actuator_force_max"]) > 1.0

@@ -1,6 +1,7 @@
 """Graph nodes started as a terminal starts them: one process group, SIGINT's default disposition, a namespace."""
 from __future__ import annotations
 
+import re
 import signal
 import subprocess
 import sys
@@ -16,6 +17,17 @@ from susp_ros.topics import EPISODE_ACTION, GRAPH_NODES
 PARAMS = [str(config_dir() / n) for n in ("vehicle.yaml", "road_paper.yaml", "lqr.yaml", "sim.yaml")]
 #: what a clean exit never prints
 BAD = ("Traceback", "RCLError", "context is not valid")
+
+#: rclpy's own finaliser of a Task whose construction the stop's KeyboardInterrupt cut short, printed at
+#: the interpreter's exit after a clean shutdown (exit code 0; seen once in 40 node exits): known and
+#: not ours to fix in a test; every other traceback still counts
+_TASK_DEL = re.compile(r"Exception ignored in: <function Future\.__del__ at 0x[0-9a-f]+>\nTraceback \(most recent call "
+                       r"last\):\n(?:  .*\n)+AttributeError: 'Task' object has no attribute '_exception'\n?")
+
+
+def unclean(text: str) -> bool:
+    """A node's log shows a traceback or an RCL error (rclpy's Task finaliser noise at exit aside)."""
+    return any(b in _TASK_DEL.sub("", text) for b in BAD)
 
 
 def child_setup() -> None:

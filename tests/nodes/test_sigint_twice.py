@@ -17,7 +17,7 @@ import signal
 import subprocess
 import time
 
-from group_util import BAD, run_some, start_group, wait_ready
+from group_util import BAD, run_some, start_group, unclean, wait_ready
 
 from susp_ros.topics import GRAPH_NODES
 
@@ -62,7 +62,7 @@ def test_two_sigints_to_the_group_exit_zero(tmp_path):
             state = "mid-episode" if i % 2 else "idle"
             for name, _p, log in procs:
                 text = log.read_text(errors="replace")
-                if codes[name] != 0 or any(b in text for b in BAD):
+                if codes[name] != 0 or unclean(text):
                     failures.append(f"trial {i} ({state}, second SIGINT after {gap:.3f} s): {name} exit "
                                     f"{codes[name]}\n{text[-1500:]}")
     finally:

@@ -69,7 +69,7 @@ from .road import PaperDoubleDepression, Road, sample_road
 from .rules import LOG_WEIGHT_RULE, WK_RATE_OK_HZ, require
 from .simulate import Controller, Stepper
 
-__all__ = ["MODES", "EpisodeConfig", "EpisodePlan"]
+__all__ = ["MODES", "EpisodeConfig", "EpisodePlan", "rate_divides"]
 
 MODES = ("passive", "active")
 #: wheel names in the model's corner order
@@ -189,15 +189,20 @@ def _substeps(n: Any) -> int:
     return int(n)
 
 
+def rate_divides(fs: float, controller_rate: float) -> bool:
+    """The controller rate divides the plant rate ``fs`` (both in Hz): a whole number >= 1 of plant steps per update."""
+    ratio = fs / controller_rate
+    return not (abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1)
+
+
 def _hold(fs: float, controller_rate: float) -> int:
     """Plant steps per controller update; raises unless the controller rate divides the plant rate."""
     for name, v in (("plant rate", fs), ("controller_rate", controller_rate)):
         if not (np.isfinite(v) and v > 0):
             raise ParameterError(f"{name} = {v!r} Hz must be finite and > 0")
-    ratio = fs / controller_rate
-    if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+    if not rate_divides(fs, controller_rate):
         raise ParameterError(f"controller_rate = {controller_rate!r} Hz must divide the plant rate {fs!r} Hz")
-    return int(round(ratio))
+    return int(round(fs / controller_rate))
 
 
 @dataclass(frozen=True)

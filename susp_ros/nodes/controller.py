@@ -42,7 +42,7 @@ from susp_interfaces.srv import ResetEpisode
 
 from ..core import lqr as lqr_mod
 from ..core.control import LAW_PARAMS, clip_forces, force_limit
-from ..core.plan import EpisodePlan
+from ..core.plan import EpisodePlan, rate_divides
 from ..dds import flush, wait_matched
 from ..errors import SuspError
 from ..parameters import law_values, lqr_groups
@@ -92,8 +92,7 @@ class ControllerNode(SuspNode):
     def rate_reason(self, rate: float, plant_rate: float | None = None) -> str | None:
         """Why ``rate`` cannot be the controller's rate for ``plant_rate`` (default: the plant rate known), or None."""
         plant = plant_rate or self._plant_rate or PLANT_RATE_DEFAULT
-        ratio = plant / rate
-        if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+        if not rate_divides(plant, rate):
             known = " (the plant's default: no episode yet)" if not (plant_rate or self._plant_rate) else ""
             return f"controller rate {rate:g} Hz does not divide the plant rate {plant:g} Hz{known}"
         return None

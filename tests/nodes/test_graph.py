@@ -151,9 +151,14 @@ def test_two_namespaced_graphs_run_concurrently_and_equal_batch(tmp_path):
     cases = [("paper-ga-active", "active"), ("paper-sa-passive", "passive")]
     with Graph(log_dir=tmp_path / "g0", namespace="/g0") as g0, Graph(log_dir=tmp_path / "g1", namespace="g1") as g1:
         assert (g0.namespace, g1.namespace) == ("/g0", "/g1")
+        want = {(n, ns) for ns in ("/g0", "/g1") for n in ("plant", "controller", "road_profile", "iso_metrics")}
+        import rclpy
+
+        # g0's client discovers g1's nodes a moment after g1 is up (Fast DDS announcements)
+        poll_until(lambda: want <= set(g0._node.get_node_names_and_namespaces()), 30,
+                   step=lambda: rclpy.spin_once(g0._node, timeout_sec=0.05))
         names = {(n, ns) for n, ns in g0._node.get_node_names_and_namespaces()}
-        for ns in ("/g0", "/g1"):
-            assert {(n, ns) for n in ("plant", "controller", "road_profile", "iso_metrics")} <= names
+        assert want <= names, want - names
         topics = dict(g0._node.get_topic_names_and_types())
         for ns in ("/g0", "/g1"):
             for t in ("vehicle_state", "road_input", "clock", "episode_result"):

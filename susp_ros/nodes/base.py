@@ -36,9 +36,28 @@ class SuspNode(Node):
             raise ConfigError(f"node {name}: {bad[0]}")
         self.add_on_set_parameters_callback(self._on_set)
         self._warned: dict[str, float] = {}
+        self._stopping = False
         self.lane: Lane | None = None
 
+    def console_logger(self) -> Any:
+        """The node's logger; once the node stops (SIGINT / SIGTERM, :meth:`destroy_node`), one for the
+        console only.
+
+        rclpy's signal handler shuts the context down from another thread, so the node's /rosout
+        publisher can turn invalid between any check and the log call; rcl then printed 'Failed to
+        publish log message to rosout: publisher's context is invalid' for every line logged while a
+        node wound down (a recorder closing its bags on Ctrl-C).
+        """
+        if not self._stopping and self.context.ok():
+            return self.get_logger()
+        return rclpy.logging.get_logger(f"{self.get_logger().name}.shutdown")  # registered with no rosout
+
+    def begin_stop(self) -> None:
+        """From now on, log on the console only (:meth:`console_logger`)."""
+        self._stopping = True
+
     def destroy_node(self) -> None:
+        self._stopping = True
         if self.lane is not None:
             self.lane.destroy()
             self.lane = None
@@ -76,4 +95,4 @@ class SuspNode(Node):
         now = time.monotonic()
         if now - self._warned.get(key, -1e9) >= period:
             self._warned[key] = now
-            self.get_logger().warning(text)
+            self.console_logger().warning(text)

@@ -187,16 +187,8 @@ class RecorderNode(SuspNode):
         self.get_logger().info(f"recording {len(entries)} topic(s): {', '.join(n for n, _ in entries)}")
 
     # -- set-up ------------------------------------------------------------
-    def shutdown_safe_logger(self) -> Any:
-        """The node's logger; once SIGINT / SIGTERM shut the context down, one for the console only: the
-        node's /rosout publisher is invalid then and rcl printed 'Failed to publish log message to rosout:
-        publisher's context is invalid' for every bag closed on Ctrl-C."""
-        if self.context.ok():
-            return self.get_logger()
-        return rclpy.logging.get_logger(f"{self.get_logger().name}.shutdown")  # registered with no rosout
-
     def _notify(self, text: str) -> None:
-        self.shutdown_safe_logger().info(text)
+        self.console_logger().info(text)
 
     def _make_sink(self, p: dict[str, Any], names: list[str]) -> EpisodeBags | SingleBag:
         log = self._notify
@@ -348,13 +340,14 @@ class RecorderNode(SuspNode):
 
     def close_bags(self) -> None:
         """Record what is still queued (up to 2 s), then complete every open bag (idempotent)."""
+        self.begin_stop()
         if self._sink.open_paths():
             with contextlib.suppress(Exception):  # shutting down: close the bags whatever happens
                 self.drain_all(timeout=2.0)
         self._sink.close_all()
         if (lost := self.lost_counts()) and not self._lost_reported:
             self._lost_reported = True
-            self.shutdown_safe_logger().warning("messages lost while recording: "
+            self.console_logger().warning("messages lost while recording: "
                                                 + ", ".join(f"{t} {n}" for t, n in lost.items()))
 
     def destroy_node(self) -> None:

@@ -89,6 +89,8 @@ def run_node(factory: Callable[[], Any], specs: Iterable[ParamSpec], node_name: 
         # rclpy's handlers chain to the ones _StopSignals installed (none for a node that drains)
         rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO if drains else None)
         node = factory()
+        if not drains:  # rclpy's signal thread shuts this node's context down: /rosout goes with it
+            stop.begin = getattr(node, "begin_stop", None)
         if drains:
             stop.drain = node.drain_on_stop
         if spin is not None:
@@ -156,6 +158,7 @@ class _StopSignals:
     def __init__(self) -> None:
         self.received = False
         self.drain: Callable[[int], bool] | None = None
+        self.begin: Callable[[], None] | None = None  # the node logs on the console only from the first signal
         self._armed = True
         self._main = threading.current_thread() is threading.main_thread()
         self._old: dict[int, Any] = {}
@@ -167,6 +170,8 @@ class _StopSignals:
     def _handle(self, signum: int, frame: Any) -> None:
         first = not self.received
         self.received = True
+        if self.begin is not None:
+            self.begin()
         if self._armed and self.drain is not None and self.drain(signum):
             return  # the node answers what it owes, then shuts its context down
         if first and self._armed:

@@ -53,10 +53,20 @@ def client():
     rclpy.try_shutdown(context=ctx)
 
 
-def _call(ex: Any, fut: Any, what: str, timeout: float = 30.0) -> Any:
-    ex.spin_until_future_complete(fut, timeout_sec=timeout)
-    assert fut.done(), f"no answer to {what} within {timeout:g} s"
-    return fut.result()
+def _call(ex: Any, send: Any, what: str, timeout: float = 30.0, tries: int = 4) -> Any:
+    """Send a (read-only) request and wait for its answer, sending it again after ``timeout`` s.
+
+    A service reported available can still lose its first answer: the server's response writer may
+    not have matched this client's reader yet (seen once on a loaded CI machine: no answer to
+    /controller/list_parameters within 30 s, the node otherwise fine).  A dump only reads, so asking
+    again is what a careful client does; a node that never answers still fails, after all the tries.
+    """
+    for _ in range(tries):
+        fut = send()
+        ex.spin_until_future_complete(fut, timeout_sec=timeout)
+        if fut.done():
+            return fut.result()
+    raise AssertionError(f"no answer to {what} in {tries} tries of {timeout:g} s")
 
 
 def _dump(client: Any, name: str) -> dict[str, Any]:
@@ -68,9 +78,9 @@ def _dump(client: Any, name: str) -> dict[str, Any]:
     cli = AsyncParameterClient(node, f"/{name}")
     try:
         assert cli.wait_for_services(timeout_sec=60.0), f"/{name}: parameter services"
-        names = sorted(_call(ex, cli.list_parameters(), f"/{name}/list_parameters").result.names)
-        values = [parameter_value_to_python(v) for v in _call(ex, cli.get_parameters(names),
-                                                               f"/{name}/get_parameters").values]
+        names = sorted(_call(ex, cli.list_parameters, f"/{name}/list_parameters", 10.0).result.names)
+        values = [parameter_value_to_python(v) for v in _call(ex, lambda: cli.get_parameters(names),
+                                                               f"/{name}/get_parameters", 10.0).values]
     finally:  # Jazzy's AsyncParameterClient has no destroy(): its clients go with the node's
         for c in (cli._get_parameter_client, cli._list_parameter_client, cli._set_parameter_client,
                   cli._get_parameter_types_client, cli._describe_parameters_client,

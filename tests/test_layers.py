@@ -21,7 +21,7 @@ ROOT = Path(__file__).resolve().parent.parent / "susp_ros"
 #: rank of each part of the package: a module may import only parts of lower or equal rank
 RANK = {
     "susp_ros": 0, "errors": 0, "topics": 0, "rosenv": 1, "dds": 1,
-    "core": 2, "optim": 3, "episode": 3, "bag": 4, "config": 4, "parameters": 4, "nodes": 5,
+    "core": 2, "optim": 3, "episode": 3, "bag": 4, "config": 4, "parameters": 4, "nodes": 5, "studies": 5,
     "graph": 6, "netns": 6, "plots": 6, "animate": 6, "report": 6, "report_frequency": 6, "report_nonlinear": 6,
     "commands": 7, "cli": 7,
 }

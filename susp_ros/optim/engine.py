@@ -9,6 +9,8 @@ Contract, for every engine:
 
 * ``fn`` is a module-level function and every item is picklable (they may cross the network);
 * :meth:`Engine.map_unordered` yields ``(index, result)`` as items finish, each index once;
+* ``shared`` (if given) is what every item needs (the base episode): it crosses the network once
+  (Dask scatters it to the workers) and ``fn`` is called as ``fn(item, shared)``;
 * a result depends only on its item (seeds travel inside the items): the numbers are the same
   whatever the engine or the number of workers.
 """
@@ -35,8 +37,9 @@ class Engine(Protocol):
         """Workers that evaluate items at once (1 in process)."""
         ...
 
-    def map_unordered(self, fn: Callable[[Any], Any], items: Sequence[Any]) -> Iterator[tuple[int, Any]]:
-        """``(index, fn(items[index]))`` for every item, in the order they finish."""
+    def map_unordered(self, fn: Callable[..., Any], items: Sequence[Any],
+                      shared: Any = None) -> Iterator[tuple[int, Any]]:
+        """``(index, fn(items[index][, shared]))`` for every item, in the order they finish."""
         ...
 
     def close(self) -> None:
@@ -53,18 +56,18 @@ class LocalEngine:
     def workers(self) -> int:
         return 1
 
-    def map_unordered(self, fn: Callable[[T], R], items: Sequence[T]) -> Iterator[tuple[int, R]]:
+    def map_unordered(self, fn: Callable[..., R], items: Sequence[T], shared: Any = None) -> Iterator[tuple[int, R]]:
         for i, item in enumerate(items):
-            yield i, fn(item)
+            yield i, (fn(item) if shared is None else fn(item, shared))
 
     def close(self) -> None:
         return None
 
 
-def map_ordered(engine: Engine, fn: Callable[[Any], Any], items: Sequence[Any]) -> list[Any]:
-    """``[fn(item) for item in items]`` through ``engine``."""
+def map_ordered(engine: Engine, fn: Callable[..., Any], items: Sequence[Any], shared: Any = None) -> list[Any]:
+    """``[fn(item[, shared]) for item in items]`` through ``engine``."""
     out: list[Any] = [None] * len(items)
-    for i, r in engine.map_unordered(fn, items):
+    for i, r in engine.map_unordered(fn, items, shared):
         out[i] = r
     return out
 

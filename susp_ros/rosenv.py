@@ -87,15 +87,31 @@ def namespace_args(ns: str | None) -> list[str]:
 _PICKED: list[int] = []
 
 
+def domain_id_range(environ: Mapping[str, str] | None = None) -> range:
+    """The domain ids :func:`pick_domain_id` may use: 5..94, or ``SUSP_ROS_DOMAIN_IDS=LO-HI`` (inclusive,
+    inside 0..232) so that parallel runs sharing a host (a test suite's workers) take disjoint ids."""
+    text = (os.environ if environ is None else environ).get("SUSP_ROS_DOMAIN_IDS", "")
+    if not text:
+        return range(5, 95)
+    lo, sep, hi = text.partition("-")
+    if not (sep and lo.strip().isdigit() and hi.strip().isdigit() and int(lo) <= int(hi) <= 232):
+        raise ValueError(f"SUSP_ROS_DOMAIN_IDS = {text!r} must be LO-HI with 0 <= LO <= HI <= 232")
+    return range(int(lo), int(hi) + 1)
+
+
 def pick_domain_id() -> int:
-    """A domain id in 5..94 from the process id and the clock, never one this process used before
-    (while any is left) nor the one in its environment: parallel and successive runs don't hear each other."""
+    """A domain id (5..94, or :func:`domain_id_range`) from the process id and the clock, never one this
+    process used before (while any is left) nor the one in its environment: parallel and successive runs
+    don't hear each other."""
+    ids = domain_id_range()
     avoid = set(_PICKED)
     if os.environ.get("ROS_DOMAIN_ID", "").isdigit():
         avoid.add(int(os.environ["ROS_DOMAIN_ID"]))
-    d = 5 + (os.getpid() * 7919 + int(time.time() * 1000)) % 90
-    for i in range(90):
-        c = 5 + (d - 5 + i * 37) % 90
+    n = len(ids)
+    d = ids[(os.getpid() * 7919 + int(time.time() * 1000)) % n]
+    step = 37 if n % 37 else 1  # coprime to n: every id is tried
+    for i in range(n):
+        c = ids[(d - ids[0] + i * step) % n]
         if c not in avoid:
             d = c
             break

@@ -13,7 +13,8 @@ One copy of the code under test
 
 ROS environment
     Localhost discovery and one ``ROS_DOMAIN_ID`` for the whole run, chosen
-    before any rclpy context exists.
+    before any rclpy context exists; each worker of ``pytest -n N`` has its
+    own, from its own share of the domain ids (``SUSP_ROS_DOMAIN_IDS``).
 
 Tiers
     Every test gets exactly one of the markers ``core``, ``ros``, ``e2e`` or
@@ -39,6 +40,13 @@ os.environ["PYTHONPATH"] = os.pathsep.join([str(ROOT), *[p for p in os.environ.g
 from susp_ros.rosenv import discovery_defaults, pick_domain_id  # noqa: E402
 
 discovery_defaults(os.environ)
+if os.environ.get("PYTEST_XDIST_WORKER", "").startswith("gw"):
+    # a worker of `pytest -n N` (scripts/run_tests.sh): its own share of the domain ids 5..94, and its own
+    # run domain (each worker inherited the controller's), so that workers never hear each other
+    _k, _n = int(os.environ["PYTEST_XDIST_WORKER"][2:]), int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1"))
+    _size = 90 // max(_n, 1)
+    os.environ["SUSP_ROS_DOMAIN_IDS"] = f"{5 + _k * _size}-{5 + (_k + 1) * _size - 1}"
+    os.environ["ROS_DOMAIN_ID"] = str(pick_domain_id())
 os.environ.setdefault("ROS_DOMAIN_ID", str(pick_domain_id()))
 os.environ.setdefault("MPLBACKEND", "Agg")
 

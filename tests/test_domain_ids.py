@@ -23,7 +23,7 @@ def test_the_environments_own_id_is_avoided(monkeypatch):
     monkeypatch.setattr(rosenv, "_PICKED", [])
     monkeypatch.setenv("SUSP_ROS_DOMAIN_IDS", "10-11")
     monkeypatch.setenv("ROS_DOMAIN_ID", "10")
-    assert {rosenv.pick_domain_id() for _ in range(3)} == {11}
+    assert rosenv.pick_domain_id() == 11  # the only id left: 10 is the environment's
 
 
 def test_default_range_unchanged(monkeypatch):

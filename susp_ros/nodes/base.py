@@ -36,7 +36,7 @@ class SuspNode(Node):
             raise ConfigError(f"node {name}: {bad[0]}")
         self.add_on_set_parameters_callback(self._on_set)
         self._warned: dict[str, float] = {}
-        self._stopping = False
+        self._console_only = False
         self.lane: Lane | None = None
 
     def console_logger(self) -> Any:
@@ -48,16 +48,16 @@ class SuspNode(Node):
         publish log message to rosout: publisher's context is invalid' for every line logged while a
         node wound down (a recorder closing its bags on Ctrl-C).
         """
-        if not self._stopping and self.context.ok():
+        if not self._console_only and self.context.ok():
             return self.get_logger()
         return rclpy.logging.get_logger(f"{self.get_logger().name}.shutdown")  # registered with no rosout
 
     def begin_stop(self) -> None:
         """From now on, log on the console only (:meth:`console_logger`)."""
-        self._stopping = True
+        self._console_only = True
 
     def destroy_node(self) -> None:
-        self._stopping = True
+        self._console_only = True
         if self.lane is not None:
             self.lane.destroy()
             self.lane = None

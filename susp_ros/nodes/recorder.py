@@ -50,7 +50,6 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-import rclpy.logging
 from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import QoSMessageLostInfo, SubscriptionEventCallbacks
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy

@@ -89,10 +89,7 @@ def run_node(factory: Callable[[], Any], specs: Iterable[ParamSpec], node_name: 
         # rclpy's handlers chain to the ones _StopSignals installed (none for a node that drains)
         rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO if drains else None)
         node = factory()
-        if not drains:  # rclpy's signal thread shuts this node's context down: /rosout goes with it
-            stop.begin = getattr(node, "begin_stop", None)
-        if drains:
-            stop.drain = node.drain_on_stop
+        stop.attach(node, drains)
         if spin is not None:
             code = spin(node)
         elif executor_factory is None:
@@ -176,6 +173,15 @@ class _StopSignals:
             return  # the node answers what it owes, then shuts its context down
         if first and self._armed:
             raise KeyboardInterrupt
+
+    def attach(self, node: Any, drains: bool) -> None:
+        """Tell ``node`` of the first signal: a node that drains answers what it owes (``drain_on_stop``);
+        any other logs on the console only from then on (``begin_stop``), since rclpy's signal thread shuts
+        its context down, and /rosout with it."""
+        if drains:
+            self.drain = node.drain_on_stop
+        else:
+            self.begin = getattr(node, "begin_stop", None)
 
     def disarm(self) -> None:
         """No KeyboardInterrupt any more (the shutdown's own steps must not be interrupted)."""

@@ -117,6 +117,8 @@ class Factor:
     params : uniform (lo, hi); normal (mean, sd); lognormal (median, sigma of ln); const (value,) for a number
     choices, weights : a choice's values and their probabilities (normalised; equal when not given);
         a ``const`` of a non-number holds its value as the one choice
+    table : the name is the parameter table's (or the payload's) and its values are checked; False: a free
+        numeric input of an analytic model (:mod:`~susp_ros.studies.functions`)
     """
 
     name: str
@@ -124,13 +126,15 @@ class Factor:
     params: tuple[float, ...] = ()
     choices: tuple[Any, ...] = ()
     weights: tuple[float, ...] = ()
+    table: bool = True
 
     def __post_init__(self) -> None:
-        _check_name(self.name)
+        if self.table:
+            _check_name(self.name)
         if self.dist not in DISTRIBUTIONS:
             raise ConfigError(f"factor {self.name}: distribution {self.dist!r} is not one of "
                               + ", ".join(DISTRIBUTIONS))
-        if self.dist in ("uniform", "normal", "lognormal") and not _is_numeric(self.name):
+        if self.dist in ("uniform", "normal", "lognormal") and self.table and not _is_numeric(self.name):
             raise ConfigError(f"factor {self.name} is not a number: give it a choice of values (choice:A,B)")
         if self.dist == "choice":
             self._check_choice()
@@ -176,6 +180,10 @@ class Factor:
         object.__setattr__(self, "weights", tuple(float(x) / sum(w) for x in w))
 
     def _value_ok(self, v: Any) -> None:
+        if not self.table:
+            if isinstance(v, bool) or not isinstance(v, int | float):
+                raise ConfigError(f"factor {self.name}: {v!r} is not a number")
+            return
         if _is_numeric(self.name) and isinstance(v, str):
             raise ConfigError(f"factor {self.name}: {v!r} is not a number")
         why = _check_value(self.name, v)
@@ -209,7 +217,7 @@ class Factor:
         """The parameter's value of one numeric sample (a choice's value; an integer parameter rounded)."""
         if not self.numeric:
             return self.choices[int(x)]
-        if self.name not in PAYLOAD_FACTORS and isinstance(_rows()[self.name].default, int) \
+        if self.table and self.name not in PAYLOAD_FACTORS and isinstance(_rows()[self.name].default, int) \
                 and not isinstance(_rows()[self.name].default, bool):
             return int(round(float(x)))
         return float(x)

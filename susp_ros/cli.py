@@ -22,6 +22,7 @@ SUBCOMMANDS: tuple[str, ...] = (
     "susp_ros.commands.freq_cmd",    # susp freq
     "susp_ros.commands.sim_cmd",     # susp sim
     "susp_ros.commands.optimize_cmd",  # susp optimize
+    "susp_ros.commands.sweep_cmd",   # susp sweep
     "susp_ros.commands.bag_cmd",     # susp bag info|play|metrics|plot|recover
     "susp_ros.commands.demo_cmd",    # susp demo
 )

@@ -102,8 +102,18 @@ def _check_value(name: str, value: Any) -> str | None:
         return None if ok else f"payload.mass = {value!r} must be a finite number >= 0 [kg]"
     if name in PAYLOAD_FACTORS:
         ok = isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
-        return None if ok else f"{name} = {value!r} must be a finite number [m]"
+        if not ok:
+            return f"{name} = {value!r} must be a finite number [m]"
+        return _lateral(value) if name == "payload.y" else None
     return _rows()[name].check(value)
+
+
+def _lateral(y: float) -> str | None:
+    """Why a lateral payload position is refused (None for 0)."""
+    if y == 0.0:
+        return None
+    return (f"payload.y = {y:g} m: the model's corners are at +-W of the centre of gravity (one half track, no "
+            "left/right split), so it cannot take a lateral CG offset; use payload.y = 0")
 
 
 @dataclass(frozen=True)
@@ -460,10 +470,6 @@ def payload_vehicle(vehicle: Vehicle, mass: float, x: float = 0.0, y: float = 0.
         why = _check_value(name, v)
         if why:
             raise ParameterError(why)
-    if y != 0.0:
-        raise ParameterError(f"payload.y = {y:g} m: the model's corners are at +-W of the centre of gravity (one "
-                             "half track, no left/right split), so it cannot take a lateral CG offset; "
-                             "use payload.y = 0")
     m = vehicle.m + mass
     xc = mass * x / m
     if not -vehicle.b < xc < vehicle.a:

@@ -68,6 +68,7 @@ def test_choice_with_and_without_weights():
     ("road.iso8608.road_class=1:2", "is not a number: give it a choice"),
     ("road.iso8608.road_class=choice:B=1,C", "a weight to every value"),
     ("design.kf=gamma:1:2", "'gamma:1:2' is not LO:HI"),
+    ("payload.y=-0.2:0.2", "cannot take a lateral CG offset"),
 ])
 def test_bad_factors_are_one_line_errors(text, words):
     with pytest.raises(ConfigError, match=None) as exc:

@@ -29,7 +29,7 @@ import numpy as np
 
 from ..errors import ConfigError, ParameterError, SuspError
 from ..optim.engine import Engine, LocalEngine
-from .space import FactorSpace, apply
+from .space import FactorSpace, apply, sample_design
 
 __all__ = ["CarModel", "CAR_OUTPUTS", "SPECTRAL_METHODS", "evaluate_item", "make_items", "run_samples",
            "Checkpoint", "fingerprint"]
@@ -84,14 +84,17 @@ class CarModel:
         for rows in groups.values():
             designs, ok, cfg = [], [], None
             for i in rows:
-                try:
-                    d, c = apply(self.base_flat, self.base_design, self.space.values(X[i]))
+                values = self.space.values(X[i])
+                try:  # the group's episode once (its samples differ only in the design), each sample's design
+                    if cfg is None:
+                        d, cfg = apply(self.base_flat, self.base_design, values)
+                    else:
+                        d = sample_design(self.base_design, values)
                 except SuspError as exc:  # this sample's values: it fails, the others run
                     errors[i] = str(exc)
                     continue
                 designs.append(d)
                 ok.append(i)
-                cfg = cfg or c
             if not ok:
                 continue
             try:

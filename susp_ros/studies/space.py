@@ -46,7 +46,7 @@ if TYPE_CHECKING:
     from ..parameters import ParamSpec
 
 __all__ = ["Factor", "FactorSpace", "DISTRIBUTIONS", "PAYLOAD_FACTORS", "parse_factor", "factor_from_yaml",
-           "load_factors", "space_from", "apply", "payload_vehicle", "config_from_flat", "base_flat_from_args",
+           "load_factors", "space_from", "apply", "sample_design", "payload_vehicle", "config_from_flat", "base_flat_from_args",
            "factor_names"]
 
 #: the distributions a factor may have
@@ -507,6 +507,15 @@ def config_from_flat(flat: Mapping[str, Any]) -> EpisodeConfig:
                                     controller_params=tuple(law_values(flat, law).items()) if law else ())
 
 
+def sample_design(base_design: Design, values: Mapping[str, Any]) -> Design:
+    """The design of a sample: ``base_design`` with its ``design.*`` values (the others are ignored)."""
+    from ..core.params import Design
+
+    d = base_design.as_dict()
+    d.update({k[len("design."):]: float(v) for k, v in values.items() if k.startswith("design.")})
+    return Design(**d)
+
+
 def apply(base_flat: Mapping[str, Any], base_design: Design, values: Mapping[str, Any]) -> tuple[Design, EpisodeConfig]:
     """One sample's design and episode: ``values`` (factor name -> value) over the base.
 
@@ -520,16 +529,15 @@ def apply(base_flat: Mapping[str, Any], base_design: Design, values: Mapping[str
         An unknown name, a value its parameter refuses, a payload the model cannot take.
     """
     from ..core.nonlinear import OPTION_KEYS
-    from ..core.params import Design, vehicle_from_mapping
+    from ..core.params import vehicle_from_mapping
 
     flat = dict(base_flat)
-    design = base_design.as_dict()
     payload: dict[str, float] = {}
     for k, v in values.items():
         _check_name(k)
         if k.startswith("design."):
-            design[k[len("design."):]] = float(v)
-        elif k in PAYLOAD_FACTORS:
+            continue
+        if k in PAYLOAD_FACTORS:
             payload[k[len("payload."):]] = float(v)
         else:
             flat[k] = v
@@ -538,7 +546,7 @@ def apply(base_flat: Mapping[str, Any], base_design: Design, values: Mapping[str
                                      if k.startswith("vehicle.") and k not in OPTION_KEYS})
         veh = payload_vehicle(base, payload.get("mass", 0.0), payload.get("x", 0.0), payload.get("y", 0.0))
         flat.update({f"vehicle.{k}": v for k, v in veh.as_dict().items()})
-    return Design(**design), config_from_flat(flat)
+    return sample_design(base_design, values), config_from_flat(flat)
 
 
 def base_flat_from_args(args: argparse.Namespace) -> dict[str, Any]:

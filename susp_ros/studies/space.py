@@ -46,8 +46,8 @@ if TYPE_CHECKING:
     from ..parameters import ParamSpec
 
 __all__ = ["Factor", "FactorSpace", "DISTRIBUTIONS", "PAYLOAD_FACTORS", "parse_factor", "factor_from_yaml",
-           "load_factors", "space_from", "apply", "sample_design", "payload_vehicle", "config_from_flat", "base_flat_from_args",
-           "factor_names"]
+           "load_factors", "space_from", "apply", "sample_design", "payload_vehicle", "config_from_flat",
+           "base_flat_from_args", "factor_names"]
 
 #: the distributions a factor may have
 DISTRIBUTIONS: tuple[str, ...] = ("uniform", "normal", "lognormal", "choice", "const")

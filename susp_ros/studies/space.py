@@ -569,10 +569,16 @@ def base_flat_from_args(args: argparse.Namespace) -> dict[str, Any]:
     if spectral and "road.type" not in flat:
         flat["road.type"] = "iso8608"
     law, given = controller_from_args(args)
-    mode = args.mode or ("active" if law or "active" in str(getattr(args, "design", "")) else "passive")
-    flat.update(mode=mode, duration=float(args.duration), rate=float(args.rate),
-                controller_rate=float(args.rate if args.controller_rate is None else args.controller_rate),
-                force_limit=float(args.force_limit or 0.0))
+    mode = getattr(args, "mode", None) or (
+        "active" if law or "active" in str(getattr(args, "design", "")) else "passive")
+    flat["mode"] = mode
+    # a command without one of eval's episode flags (susp optimize has no --rate ...) keeps the default
+    rate = getattr(args, "rate", None)
+    for key, value in (("duration", getattr(args, "duration", None)), ("rate", rate),
+                       ("controller_rate", getattr(args, "controller_rate", None) or rate),
+                       ("force_limit", getattr(args, "force_limit", None) or 0.0)):
+        if value is not None:
+            flat[key] = float(value)
     if law:
         flat["law"] = law
         flat.update({f"{law}.{k}": v for k, v in given.items()})

@@ -107,3 +107,15 @@ def test_car_total_at_least_first_order_and_intervals_shrink():
     ratio = float(np.mean(conf[128] / conf[64]))
     assert 0.55 < ratio < 0.9, ratio  # 1/sqrt(2) = 0.707
     assert math.isfinite(ratio)
+
+
+def test_morris_levels_of_an_unbounded_factor_are_centred_quantiles():
+    from scipy import stats
+
+    space = FactorSpace((Factor("x1", "normal", (5.0, 2.0), table=False), Factor("x2", "uniform", (0.0, 1.0),
+                                                                              table=False)))
+    d = morris_design(space, 6, 1, levels=4)
+    assert np.all(np.isfinite(d.X))
+    want = stats.norm(5.0, 2.0).ppf((np.arange(4) + 0.5) / 4)  # (l + 1/2) / L
+    assert set(np.round(d.X[:, 0], 12)) <= set(np.round(want, 12))
+    assert set(np.round(d.X[:, 1], 12)) <= {0.0, round(1 / 3, 12), round(2 / 3, 12), 1.0}  # SALib's l / (L - 1)

@@ -150,7 +150,7 @@ def run(args: argparse.Namespace) -> int:
         if ck is not None:
             ck.close()
     summary = _analyse(args, space, model, design, Y, errors)
-    summary = {"study": study, "engine": engine.name, **summary}
+    summary = _clean({"study": study, "engine": engine.name, **summary})
     if out is not None:
         _write(out, space, model, X, Y, errors, summary)
         if not args.no_plots:
@@ -165,6 +165,17 @@ def run(args: argparse.Namespace) -> int:
     else:
         print(_format(args.analysis, space, model, summary))
     return 0
+
+
+def _clean(o: Any) -> Any:
+    """``o`` with every NaN or infinite number as None: summary.json is standard JSON (null: none)."""
+    if isinstance(o, dict):
+        return {k: _clean(v) for k, v in o.items()}
+    if isinstance(o, list | tuple):
+        return [_clean(v) for v in o]
+    if isinstance(o, float | np.floating) and not math.isfinite(float(o)):
+        return None
+    return o
 
 
 def _json_default(o: Any) -> Any:
@@ -257,13 +268,12 @@ def _figures(out: Path, analysis: str, space: Any, model: Any, X: np.ndarray, Y:
     pos = np.arange(len(names))
     for ax, o in zip(axes[0], shown, strict=True):
         k = list(model.outputs).index(o)
+        r = {key: np.asarray(v, dtype=float) for key, v in summary.get("indices", {}).get(o, {}).items()}
         if analysis == "sobol":
-            r = summary["indices"][o]
             ax.bar(pos - 0.2, r["S1"], 0.4, yerr=r["S1_conf"], capsize=3, label="S1 (first order)")
             ax.bar(pos + 0.2, r["ST"], 0.4, yerr=r["ST_conf"], capsize=3, label="ST (total)")
             ax.set_ylabel("Sobol index")
         elif analysis == "morris":
-            r = summary["indices"][o]
             ax.bar(pos, r["mu_star"], 0.6, yerr=r["mu_star_conf"], capsize=3, label="mu* (Morris)")
             ax.set_ylabel("mu*")
         else:
@@ -298,8 +308,8 @@ def _figures(out: Path, analysis: str, space: Any, model: Any, X: np.ndarray, Y:
     return files
 
 
-def _num(v: float) -> str:
-    return "nan" if not math.isfinite(v) else f"{v:.4g}"
+def _num(v: float | None) -> str:
+    return "nan" if v is None or not math.isfinite(v) else f"{v:.4g}"
 
 
 def _format(analysis: str, space: Any, model: Any, summary: dict[str, Any]) -> str:

@@ -57,6 +57,8 @@ def test_mc_of_the_car_through_the_command(tmp_path, capsys):
     classes = {r["road.iso8608.road_class"] for r in _rows(out / "samples.csv")}
     assert classes <= {"B", "C", "D"} and len(classes) > 1
     assert (out / "histograms.png").exists() and (out / "scatter.png").exists()
+    assert "NaN" not in (out / "summary.json").read_text()  # standard JSON: a constraint not applied is null
+    assert s["violation"]["g11"]["p"] is None and not s["violation"]["g11"]["applied"]
 
 
 def test_morris_of_the_car_through_the_command(tmp_path, capsys):

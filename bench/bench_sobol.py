@@ -15,6 +15,7 @@ Usage::
 
     python bench/bench_sobol.py                 # N = 1024, baseline on 512 samples
     python bench/bench_sobol.py --n 256 --baseline-samples 128
+    python bench/bench_sobol.py --method time --n 64 --baseline-samples 64
 """
 from __future__ import annotations
 
@@ -36,9 +37,12 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--batch", type=int, default=1024, help="samples per work item; default 1024")
     p.add_argument("--baseline-samples", type=int, default=512, help="samples of the per-sample loop; default 512")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--method", choices=("spectral", "time"), default="spectral",
+                   help="spectral (default) or time (10 s episodes at 1 kHz on the paper's road; try --n 64)")
     a = p.parse_args(argv)
 
     from susp_ros.cli import build_parser
+    from susp_ros.core.evaluate import evaluate
     from susp_ros.core.params import DESIGN_BOUNDS, DESIGN_NAMES, PAPER_DESIGNS
     from susp_ros.core.plan import EpisodePlan
     from susp_ros.core.spectral_comfort import spectral_metrics
@@ -47,9 +51,9 @@ def main(argv: list[str] | None = None) -> int:
     from susp_ros.studies.space import apply, base_flat_from_args, space_from
 
     space = space_from([f"design.{n}={DESIGN_BOUNDS[n][0]}:{DESIGN_BOUNDS[n][1]}" for n in DESIGN_NAMES])
-    base = base_flat_from_args(build_parser().parse_args(["eval", "--method", "spectral"]))
+    base = base_flat_from_args(build_parser().parse_args(["eval", "--method", a.method]))
     design = PAPER_DESIGNS["paper-ga-passive"]
-    model = CarModel(space, base, design, "spectral")
+    model = CarModel(space, base, design, a.method)
     run_samples(model, sobol_design(space, 2, 0).X)  # load the compiled kernels
 
     print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs")
@@ -61,7 +65,7 @@ def main(argv: list[str] | None = None) -> int:
     r = sobol_indices(space, Y, model.outputs, seed=a.seed)
     t3, c3 = time.perf_counter(), time.process_time()
     n_ep = d.X.shape[0]
-    print(f"Sobol, 6 design variables, N = {a.n} ({n_ep} episodes, spectral), in-process: {t3 - t0:.2f} s wall "
+    print(f"Sobol, 6 design variables, N = {a.n} ({n_ep} episodes, {a.method}), in-process: {t3 - t0:.2f} s wall "
           f"({c3 - c0:.2f} s CPU): sampling {t1 - t0:.2f} s, evaluation {t2 - t1:.2f} s "
           f"({n_ep / (t2 - t1):.0f} episodes/s), analysis of {len(model.outputs)} outputs {t3 - t2:.2f} s; "
           f"{sum(e is not None for e in errors)} failed")
@@ -74,7 +78,10 @@ def main(argv: list[str] | None = None) -> int:
     yb = []
     for x in d.X[:k]:
         dd, cfg = apply(base, design, space.values(x))
-        res = spectral_metrics(EpisodePlan.from_config(cfg, [dd]), cfg.road)
+        if a.method == "spectral":
+            res = spectral_metrics(EpisodePlan.from_config(cfg, [dd]), cfg.road)
+        else:
+            res = evaluate([dd], cfg)
         yb.append(res.metrics["seat_wrms"][0])
     t1, c1 = time.perf_counter(), time.process_time()
     rate = k / (t1 - t0)

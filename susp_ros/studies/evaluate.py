@@ -29,7 +29,7 @@ import numpy as np
 
 from ..errors import ConfigError, ParameterError, SuspError
 from ..optim.engine import Engine, LocalEngine
-from .space import FactorSpace, apply, sample_design
+from .space import FactorSpace, apply, check_factors, sample_design
 
 __all__ = ["CarModel", "CAR_OUTPUTS", "SPECTRAL_METHODS", "evaluate_item", "make_items", "run_samples",
            "Checkpoint", "fingerprint"]
@@ -68,6 +68,7 @@ class CarModel:
         if self.method not in SPECTRAL_METHODS:
             raise ParameterError(f"method must be time or spectral, got {self.method!r}")
         object.__setattr__(self, "base_flat", dict(self.base_flat))
+        check_factors(self.space, self.base_flat)
 
     def group_keys(self, X: np.ndarray) -> list[tuple[Any, ...]]:
         """Per sample, what its episode depends on (every factor but the design's)."""

@@ -47,7 +47,7 @@ if TYPE_CHECKING:
 
 __all__ = ["Factor", "FactorSpace", "DISTRIBUTIONS", "PAYLOAD_FACTORS", "parse_factor", "factor_from_yaml",
            "load_factors", "space_from", "apply", "sample_design", "payload_vehicle", "config_from_flat",
-           "base_flat_from_args", "factor_names"]
+           "base_flat_from_args", "factor_names", "check_factors"]
 
 #: the distributions a factor may have
 DISTRIBUTIONS: tuple[str, ...] = ("uniform", "normal", "lognormal", "choice", "const")
@@ -447,6 +447,39 @@ def space_from(flags: Sequence[str] = (), path: str | Path | None = None) -> Fac
     factors = load_factors(path) if path else []
     factors += [parse_factor(t) for t in flags]
     return FactorSpace(tuple(factors))
+
+
+def check_factors(space: FactorSpace, base_flat: Mapping[str, Any]) -> None:
+    """Refuse a factor that would not act on the base episode (a silent no-op is a wrong study).
+
+    Raises
+    ------
+    ConfigError
+        A ``road.<type>.*`` factor of another road type than the study's (``road.type``, or the values of a
+        ``road.type`` factor), a law parameter of another law, an ``lqr.*`` factor of an episode without the LQR.
+    """
+    from ..core.control import LAW_PARAMS
+
+    types = {str(base_flat.get("road.type", "paper"))}
+    for f in space.factors:
+        if f.name == "road.type":
+            types = {str(c) for c in f.choices}
+    law = base_flat.get("law") or None
+    lqr_on = base_flat.get("mode", "passive") == "active" and law in (None, "lqr")
+    for f in space.factors:
+        head, _, rest = f.name.partition(".")
+        if head == "road" and f.name != "road.type":
+            kind = rest.partition(".")[0]
+            if kind not in types:
+                raise ConfigError(f"factor {f.name} is a key of the {kind} road; the study's road is "
+                                  f"{' or '.join(sorted(types))} (--road {kind})")
+        elif head == "lqr" and not lqr_on:
+            raise ConfigError(f"factor {f.name} acts on the LQR of an active episode; the study's episode is "
+                              + (f"{base_flat.get('mode', 'passive')}" if law is None else f"under the {law} law")
+                              + " (--mode active, or --controller lqr)")
+        elif head in LAW_PARAMS and head != "lqr" and head != law:
+            raise ConfigError(f"factor {f.name} is a parameter of the {head} law; the study's law is "
+                              f"{law or 'none'} (--controller {head})")
 
 
 # ------------------------------------------------------------------ the payload

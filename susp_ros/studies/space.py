@@ -465,7 +465,8 @@ def check_factors(space: FactorSpace, base_flat: Mapping[str, Any]) -> None:
         if f.name == "road.type":
             types = {str(c) for c in f.choices}
     law = base_flat.get("law") or None
-    lqr_on = base_flat.get("mode", "passive") == "active" and law in (None, "lqr")
+    mode = base_flat.get("mode") or ("active" if law else "passive")  # as config_from_flat reads it
+    lqr_on = mode == "active" and law in (None, "lqr")
     for f in space.factors:
         head, _, rest = f.name.partition(".")
         if head == "road" and f.name != "road.type":
@@ -475,7 +476,7 @@ def check_factors(space: FactorSpace, base_flat: Mapping[str, Any]) -> None:
                                   f"{' or '.join(sorted(types))} (--road {kind})")
         elif head == "lqr" and not lqr_on:
             raise ConfigError(f"factor {f.name} acts on the LQR of an active episode; the study's episode is "
-                              + (f"{base_flat.get('mode', 'passive')}" if law is None else f"under the {law} law")
+                              + (str(mode) if law is None else f"under the {law} law")
                               + " (--mode active, or --controller lqr)")
         elif head in LAW_PARAMS and head != "lqr" and head != law:
             raise ConfigError(f"factor {f.name} is a parameter of the {head} law; the study's law is "

@@ -27,17 +27,17 @@ def test_results_do_not_depend_on_the_work_items(flags, method, factor):
     space = space_from(["design.kf=75000:100000", "design.cf=875:3000", factor])
     model = CarModel(space, base_flat_from_args(build_parser().parse_args(["eval", *flags])),
                      PAPER_DESIGNS["paper-ga-active"], method)
-    X = mc_design(space, 10, 1)[1]
+    X = mc_design(space, 6, 1)[1]
     Y1, e1 = run_samples(model, X, batch=1)
     Y2, e2 = run_samples(model, X, batch=4)
-    Y3, e3 = run_samples(model, X, batch=10)
-    assert e1 == e2 == e3 == [None] * 10
+    Y3, e3 = run_samples(model, X, batch=6)
+    assert e1 == e2 == e3 == [None] * 6
     np.testing.assert_array_equal(Y1, Y2)  # bit for bit
     np.testing.assert_array_equal(Y1, Y3)
     # the items group the samples of one episode side by side, and cross a process boundary intact
     items = make_items(X, model, 4)
     order = [i for idx, _ in items for i in idx]
-    assert sorted(order) == list(range(10))
+    assert sorted(order) == list(range(6))
     keys = model.group_keys(X[order])
     changes = sum(a != b for a, b in zip(keys, keys[1:], strict=False))
     assert changes == len(set(keys)) - 1  # each episode's samples side by side

@@ -31,10 +31,27 @@ def register(sub: Any) -> None:
     p.add_argument("--resume", metavar="LOG", default=None, help="continue the run recorded in LOG")
     p.add_argument("--out", default=None, help="also write the summary JSON here")
     p.add_argument("--json", action="store_true", help="print one JSON object")
-    p.add_argument("--objective", choices=("time", "spectral"), default="time",
+    p.add_argument("--objective", choices=("time", "spectral", "robust"), default="time",
                    help="time: the paper's episode through the nodes (default); spectral: ride comfort on an "
-                        "ISO 8608 random road from the frequency responses, in this process (ga, sa, sa-scipy)")
+                        "ISO 8608 random road from the frequency responses, in this process (ga, sa, sa-scipy); "
+                        "robust: the penalised objective over the scenarios of --scenarios, in this process")
+    _robust_arguments(p)
     p.set_defaults(func=run)
+
+
+def _robust_arguments(p: argparse.ArgumentParser) -> None:
+    """The flags of ``--objective robust`` (:mod:`susp_ros.optim.robust`)."""
+    p.add_argument("--scenarios", metavar="YAML", default=None,
+                   help="--objective robust: a YAML list of scenarios, each a mapping of parameter names to values "
+                        "over the base episode (e.g. road.iso8608.road_class: D, road.iso8608.speed: 35, "
+                        "vehicle.m: 1400; an optional name)")
+    p.add_argument("--robust", choices=("mean-std", "worst"), default=None,
+                   help="--objective robust: mean + k x (population) std of the scenarios' penalised objectives "
+                        "(default), or their worst case")
+    p.add_argument("--k", type=float, default=None, help="--robust mean-std: the weight k of the std (>= 0; "
+                   "default 1)")
+    p.add_argument("--breakdown", metavar="FILE", default=None,
+                   help="--objective robust: write the best design's per-scenario breakdown (.csv, else JSON)")
 
 
 def parse_bounds(items: list[str]) -> dict[str, tuple[float, float]]:
@@ -260,6 +277,11 @@ def _start_client(g: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    if getattr(args, "objective", "time") == "robust":
+        return run_robust(args)
+    if any(getattr(args, a, None) is not None for a in ("scenarios", "robust", "k", "breakdown")):
+        from ..errors import ConfigError
+        raise ConfigError("--scenarios, --robust, --k and --breakdown belong to --objective robust")
     if getattr(args, "objective", "time") == "spectral":
         from .freq_cmd import run_spectral_optimize
         return run_spectral_optimize(args)
@@ -287,6 +309,74 @@ def run(args: argparse.Namespace) -> int:
         o = best["optimization"]
         print(f"  {o['method']} seed {o['seed']}: {o['n_evals']} evaluations in {o['wall_time_s']:.1f} s "
               f"(trial log {o['trial_log']})")
+    return 0
+
+
+def run_robust(args: argparse.Namespace) -> int:
+    """``susp optimize --objective robust``: GA / SA / NSGA-II in this process on the scenarios' objective."""
+    from ..config import episode_config_from_flat
+    from ..errors import ConfigError, SuspError
+    from ..optim import SearchSpace
+    from ..optim.engine import engine_from_spec
+    from ..optim.robust import RobustEvaluator, check_combine, optimize_robust, read_scenarios, scenario_flat
+
+    if not args.scenarios:
+        raise ConfigError("--objective robust needs --scenarios FILE (a YAML list of scenarios)")
+    how = args.robust or "mean-std"
+    k = check_combine(how, args.k)
+    scenarios = read_scenarios(args.scenarios)
+    mode = "active" if args.controller else args.mode
+    law = args.controller or "lqr"
+    base = dict(_road_from_args(args) or {})
+    base.update(_car_from_args(args) or {})
+    configs = []
+    for i, sc in enumerate(scenarios, 1):
+        try:
+            configs.append(episode_config_from_flat(scenario_flat(base, sc.values), mode=mode,
+                                                    duration=args.duration, controller=law))
+        except SuspError as exc:
+            raise ConfigError(f"scenario file {args.scenarios!r}: scenario {i} ({sc.name}): {exc}") from None
+    space = SearchSpace.default(with_lqr=args.with_lqr, design_bounds=parse_bounds(args.bounds),
+                                controller=law if mode == "active" else None)
+    engine = engine_from_spec(getattr(args, "dask", None))
+    try:
+        ev = RobustEvaluator(mode, configs, names=[s.name for s in scenarios], how=how, k=k, space=space,
+                             engine=engine, scenarios=scenarios)
+        s = optimize_robust(args.method, ev, seed=args.seed, budget=args.budget, pop_size=args.pop_size or None,
+                            log=args.log, resume=args.resume)
+    finally:
+        engine.close()
+    return _robust_output(args, s, mode)
+
+
+def _robust_output(args: argparse.Namespace, s: dict[str, Any], mode: str) -> int:
+    from ..optim.robust import write_breakdown
+
+    if args.out:
+        Path(args.out).write_text(json.dumps(s, indent=1))
+    if args.breakdown:
+        write_breakdown(args.breakdown, s["breakdown"])
+    best = dict(s["best"])
+    best["optimization"] = {k: s[k] for k in ("method", "seed", "budget", "pop_size", "n_evals", "wall_time_s",
+                                              "feasible_any", "trial_log", "objective_kind", "robust") if k in s}
+    if args.json:
+        print(json.dumps(best, indent=2))
+        return 0
+    from .eval_cmd import format_table
+    r = s["robust"]
+    what = f"mean + {r['k']:g} std (population)" if r["combine"] == "mean-std" else "worst case"
+    best.setdefault("mode", mode)
+    print(f"robust objective: {what} over {len(r['scenarios'])} scenarios; metrics below combined the same way, "
+          "g the worst case")
+    print(format_table(best))
+    print(f"  {'scenario':<16} {'objective':>10} {'a_w m/s^2':>10} {'travel mm':>10} {'tyre defl mm':>12} "
+          f"{'tyre load':>10}  violated")
+    for row in s["breakdown"]:
+        print(f"  {row['scenario']:<16} {row['objective']:>10.4g} {row['seat_wrms']:>10.4f} "
+              f"{1000 * row['travel_max']:>10.1f} {1000 * row['tyre_defl_max']:>12.2f} "
+              f"{row['tyre_load_ratio_max']:>10.3f}  {' '.join(row['violated']) or '-'}")
+    print(f"  {s['method']} seed {s['seed']}: {s['n_evals']} evaluations x {len(r['scenarios'])} scenarios in "
+          f"{s['wall_time_s']:.1f} s")
     return 0
 
 

@@ -314,28 +314,21 @@ def run(args: argparse.Namespace) -> int:
 
 def run_robust(args: argparse.Namespace) -> int:
     """``susp optimize --objective robust``: GA / SA / NSGA-II in this process on the scenarios' objective."""
-    from ..config import episode_config_from_flat
-    from ..errors import ConfigError, SuspError
+    from ..errors import ConfigError
     from ..optim import SearchSpace
     from ..optim.engine import engine_from_spec
-    from ..optim.robust import RobustEvaluator, check_combine, optimize_robust, read_scenarios, scenario_flat
+    from ..optim.robust import RobustEvaluator, check_combine, optimize_robust, read_scenarios
 
     if not args.scenarios:
         raise ConfigError("--objective robust needs --scenarios FILE (a YAML list of scenarios)")
     how = args.robust or "mean-std"
     k = check_combine(how, args.k)
-    scenarios = read_scenarios(args.scenarios)
+    scenarios = read_scenarios(args.scenarios, draw=_draw_scenarios)
     mode = "active" if args.controller else args.mode
     law = args.controller or "lqr"
-    base = dict(_road_from_args(args) or {})
-    base.update(_car_from_args(args) or {})
-    configs = []
-    for i, sc in enumerate(scenarios, 1):
-        try:
-            configs.append(episode_config_from_flat(scenario_flat(base, sc.values), mode=mode,
-                                                    duration=args.duration, controller=law))
-        except SuspError as exc:
-            raise ConfigError(f"scenario file {args.scenarios!r}: scenario {i} ({sc.name}): {exc}") from None
+    base: dict[str, Any] = {**(_road_from_args(args) or {}), **(_car_from_args(args) or {}), "mode": mode,
+                            "duration": float(args.duration), **({"law": law} if args.controller else {})}
+    configs = scenario_configs(base, scenarios, f"scenario file {args.scenarios!r}")
     space = SearchSpace.default(with_lqr=args.with_lqr, design_bounds=parse_bounds(args.bounds),
                                 controller=law if mode == "active" else None)
     engine = engine_from_spec(getattr(args, "dask", None))
@@ -347,6 +340,36 @@ def run_robust(args: argparse.Namespace) -> int:
     finally:
         engine.close()
     return _robust_output(args, s, mode)
+
+
+def scenario_configs(base: dict[str, Any], scenarios: Any, source: str = "scenarios") -> list[Any]:
+    """The EpisodeConfig of each scenario: its values over the ``base`` flat mapping (the table's names and
+    ``mode``, ``duration``, ``law``: :func:`susp_ros.studies.space.config_from_flat`), its road type inferred
+    (:func:`~susp_ros.optim.robust.scenario_flat`), a payload put on the vehicle."""
+    from ..core.params import PAPER_DESIGNS
+    from ..errors import ConfigError, SuspError
+    from ..optim.robust import scenario_flat
+    from ..studies.space import apply
+
+    out = []
+    for i, sc in enumerate(scenarios, 1):
+        try:
+            flat = scenario_flat(base, sc.values)
+            values = {**sc.values, **({"road.type": flat["road.type"]} if "road.type" in flat else {})}
+            out.append(apply(base, PAPER_DESIGNS["paper-ga-passive"], values)[1])  # the design is not used
+        except SuspError as exc:
+            raise ConfigError(f"{source}: scenario {i} ({sc.name}): {exc}") from None
+    return out
+
+
+def _draw_scenarios(dists: Any, n: int, seed: int) -> list[dict[str, Any]]:
+    """N scenarios drawn from the distributions of a ``draw:`` file (:mod:`susp_ros.studies.space`), seeded."""
+    import numpy as np
+
+    from ..studies.space import FactorSpace, factor_from_yaml
+
+    space = FactorSpace(tuple(factor_from_yaml(k, v) for k, v in dists.items()))
+    return [space.values(x) for x in space.transform(np.random.default_rng(seed).random((n, len(space))))]
 
 
 def _robust_output(args: argparse.Namespace, s: dict[str, Any], mode: str) -> int:

@@ -28,10 +28,11 @@ deflections and the worst corner of the combined travels (with ``worst``: the wo
 scenarios and corners of each), under the 17 worst-case constraints.
 
 A scenario file (:func:`read_scenarios`) is a YAML list of such mappings, each optionally with a
-``name``.  Building an :class:`~susp_ros.core.plan.EpisodeConfig` from a scenario needs the
-parameter table (a layer above this one), so the caller passes the builder
-(``susp optimize --objective robust`` passes :func:`susp_ros.config.episode_config_from_flat` over
-:func:`scenario_flat`).
+``name``, or ``draw: N`` scenarios drawn (seeded) from distributions.  Building an
+:class:`~susp_ros.core.plan.EpisodeConfig` from a scenario (and drawing them) needs the parameter
+table and the payload's model (layers above this one): the caller builds the configs
+(``susp optimize --objective robust`` with :func:`susp_ros.studies.space.apply` over
+:func:`scenario_flat`) and passes the drawing function.
 """
 from __future__ import annotations
 
@@ -50,16 +51,19 @@ from .engine import Engine, LocalEngine, map_ordered
 from .problem import BatchEvaluator, SearchSpace
 from .session import objective_of
 
-__all__ = ["COMBINES", "STD_DDOF", "SCENARIO_PREFIXES", "Scenario", "RobustEvaluator", "combine", "check_combine",
-           "read_scenarios", "scenarios_from_data", "scenario_flat", "breakdown_row", "BREAKDOWN_COLUMNS",
-           "write_breakdown", "optimize_robust"]
+__all__ = ["COMBINES", "STD_DDOF", "SCENARIO_PREFIXES", "DrawFn", "Scenario", "RobustEvaluator", "combine",
+           "check_combine", "read_scenarios", "scenarios_from_data", "scenario_flat", "breakdown_row",
+           "BREAKDOWN_COLUMNS", "write_breakdown", "optimize_robust"]
 
 #: how the per-scenario objectives are combined
 COMBINES: tuple[str, ...] = ("mean-std", "worst")
 #: the standard deviation of ``mean-std`` is the population one (divided by S)
 STD_DDOF = 0
-#: the parameter-table families a scenario may set (the design is what is optimised)
-SCENARIO_PREFIXES: tuple[str, ...] = ("vehicle.", "road.", "lqr.")
+#: the families a scenario may set: the parameter table's (the design is what is optimised) and the payload
+#: (``payload.mass``, ``payload.x``: :func:`susp_ros.studies.space.payload_vehicle`, applied by the builder)
+SCENARIO_PREFIXES: tuple[str, ...] = ("vehicle.", "road.", "lqr.", "payload.")
+#: what draws the scenarios of a ``draw:`` file: (distributions by name, N, seed) -> N mappings of values
+DrawFn = Callable[[Mapping[str, Any], int, int], list[dict[str, Any]]]
 
 
 @dataclass(frozen=True)
@@ -106,19 +110,52 @@ def _scalar(v: Any) -> bool:
     return isinstance(v, bool | int | float | str) or v is None
 
 
-def scenarios_from_data(data: Any, source: str = "scenarios",
-                        prefixes: Sequence[str] = SCENARIO_PREFIXES) -> list[Scenario]:
-    """The scenarios of a parsed YAML document (a list of mappings), checked in structure.
+def _drawn(data: Mapping[str, Any], source: str, prefixes: Sequence[str], draw: DrawFn | None) -> list[Any]:
+    """The scenarios of a ``draw: N`` document: N draws of its distributions, seeded."""
+    n: Any = data.get("draw")
+    seed: Any = data.get("seed", 0)
+    dists = data.get("factors", {k: v for k, v in data.items() if k not in ("draw", "seed")})
+    extra = sorted(set(data) - {"draw", "seed", "factors"}) if "factors" in data else []
+    if extra:
+        raise ConfigError(f"{source}: unknown key {extra[0]!r} beside draw, seed and factors")
+    for what, v, lo in (("draw", n, 1), ("seed", seed, 0)):
+        if isinstance(v, bool) or not isinstance(v, int) or v < lo:
+            raise ConfigError(f"{source}: {what} must be an integer >= {lo}, got {v!r}")
+    if not isinstance(dists, Mapping) or not dists:
+        raise ConfigError(f"{source}: draw: N needs the distributions to draw from (name: spec, or under factors:)")
+    bad = [k for k in dists if not isinstance(k, str) or not k.startswith(tuple(prefixes))]
+    if bad:
+        raise ConfigError(f"{source}: unknown key {bad[0]!r}; a scenario sets "
+                          f"{', '.join(p + '*' for p in prefixes)} parameters")
+    if draw is None:
+        raise ConfigError(f"{source}: drawn scenarios (draw: N) are not available here")
+    try:
+        rows = draw(dists, int(n), int(seed))
+    except ConfigError as exc:
+        raise ConfigError(f"{source}: {exc}") from None
+    return [{"name": f"d{i}", **r} for i, r in enumerate(rows, 1)]
+
+
+def scenarios_from_data(data: Any, source: str = "scenarios", prefixes: Sequence[str] = SCENARIO_PREFIXES,
+                        draw: DrawFn | None = None) -> list[Scenario]:
+    """The scenarios of a parsed YAML document, checked in structure.
+
+    The document is a list of mappings (each an optional ``name`` and parameter values), or a mapping
+    ``{draw: N, seed: S, factors: {name: distribution}}`` (the distributions may also stand beside
+    ``draw`` and ``seed``): N scenarios ``d1`` .. ``dN`` drawn by ``draw`` (the command passes
+    :mod:`susp_ros.studies.space`'s distributions, seeded with S; default S = 0).
 
     Raises
     ------
     ConfigError
         Not a list, an empty list, an entry that is not a mapping, a key outside ``prefixes``
-        (``name`` aside), a value that is not a scalar, a repeated name.  The message names
-        ``source`` and the scenario.
+        (``name`` aside), a value that is not a scalar, a repeated name, a bad ``draw`` or ``seed``.
+        The message names ``source`` and the scenario.
     """
     if isinstance(data, Mapping) and "scenarios" in data and len(data) == 1:
         data = data["scenarios"]
+    if isinstance(data, Mapping) and "draw" in data:
+        data = _drawn(data, source, prefixes, draw)
     if not isinstance(data, list):
         raise ConfigError(f"{source}: expected a YAML list of scenarios (mappings of parameter names to values), "
                           f"got {type(data).__name__}")
@@ -148,7 +185,8 @@ def scenarios_from_data(data: Any, source: str = "scenarios",
     return out
 
 
-def read_scenarios(path: str | Path, prefixes: Sequence[str] = SCENARIO_PREFIXES) -> list[Scenario]:
+def read_scenarios(path: str | Path, prefixes: Sequence[str] = SCENARIO_PREFIXES,
+                   draw: DrawFn | None = None) -> list[Scenario]:
     """The scenarios of a YAML file (see :func:`scenarios_from_data`); a missing or unreadable file is a
     :class:`ConfigError` naming it."""
     import yaml
@@ -164,7 +202,7 @@ def read_scenarios(path: str | Path, prefixes: Sequence[str] = SCENARIO_PREFIXES
         data = yaml.load(text, Loader=yaml_loader())  # noqa: S506 - a SafeLoader subclass
     except yaml.YAMLError as exc:
         raise ConfigError(f"scenario file {str(p)!r} is not valid YAML: {str(exc).splitlines()[0]}") from None
-    return scenarios_from_data(data, f"scenario file {str(p)!r}", prefixes)
+    return scenarios_from_data(data, f"scenario file {str(p)!r}", prefixes, draw)
 
 
 def scenario_flat(base: Mapping[str, Any], values: Mapping[str, Any]) -> dict[str, Any]:

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from susp_ros.cli import main
-from susp_ros.config import episode_config_from_flat
+from susp_ros.commands.optimize_cmd import _draw_scenarios, scenario_configs
 from susp_ros.core.evaluate import EpisodeConfig, evaluate
 from susp_ros.core.params import DESIGN_NAMES
 from susp_ros.errors import ConfigError, ParameterError
@@ -33,8 +33,8 @@ SCENARIOS = [{"name": "fast", "road.paper.speed": 30.0},
 
 
 def _configs(data, mode="passive"):
-    return [episode_config_from_flat(scenario_flat({}, s.values), mode=mode, duration=DURATION)
-            for s in scenarios_from_data(data)]
+    """The command's episodes of the scenarios (the base: the paper's road, ``mode``, 2 s)."""
+    return scenario_configs({"mode": mode, "duration": DURATION}, scenarios_from_data(data))
 
 
 def _robust(data, **kw):
@@ -105,6 +105,26 @@ def test_a_seeded_robust_ga_is_reproducible_and_nsga2_ranks_the_combined_metrics
         assert F[0] == max(row["seat_wrms"] for row in r["scenarios"])
 
 
+def test_a_payload_scenario_loads_the_body_and_drawn_scenarios_are_seeded(population):
+    (cfg,) = _configs([{"payload.mass": 300.0, "payload.x": -0.5}])
+    v = EpisodeConfig().vehicle
+    assert cfg.vehicle.m == v.m + 300.0
+    assert cfg.vehicle.a + cfg.vehicle.b == pytest.approx(v.a + v.b, rel=1e-15)
+    assert cfg.vehicle.a - v.a == pytest.approx(300.0 * 0.5 / (v.m + 300.0), rel=1e-12)  # the CG moves back
+    doc = {"draw": 4, "seed": 2, "factors": {"payload.mass": [0, 400], "road.paper.speed": [15, 25]}}
+    a = scenarios_from_data(doc, draw=_draw_scenarios)
+    assert [s.name for s in a] == ["d1", "d2", "d3", "d4"]
+    assert a == scenarios_from_data(doc, draw=_draw_scenarios)
+    assert a != scenarios_from_data({**doc, "seed": 3}, draw=_draw_scenarios)
+    assert all(0 <= s.values["payload.mass"] <= 400 and 15 <= s.values["road.paper.speed"] <= 25 for s in a)
+    # a degenerate distribution: four equal scenarios, std 0, the plain objective
+    same = scenarios_from_data({"draw": 4, "payload.mass": 0.0}, draw=_draw_scenarios)
+    got = RobustEvaluator("passive", scenario_configs({"mode": "passive", "duration": DURATION}, same), k=3.0,
+                          space=SPACE)(population[:2])
+    plain = BatchEvaluator("passive", EpisodeConfig(duration=DURATION), SPACE)(population[:2])
+    assert [r["objective"] for r in got] == [r["objective"] for r in plain]
+
+
 @pytest.mark.parametrize(("data", "words"), [
     ([], "the list of scenarios is empty"),
     ({"road.type": "paper"}, "expected a YAML list"),
@@ -113,6 +133,11 @@ def test_a_seeded_robust_ga_is_reproducible_and_nsga2_ranks_the_combined_metrics
     ([{"plant_rate": 500}], "unknown key 'plant_rate'"),
     ([{"vehicle.m": [1, 2]}], "must be a single value"),
     ([{"name": "a"}, {"name": "a"}], "scenario names repeat: a"),
+    ({"draw": 0, "vehicle.m": [1, 2]}, "draw must be an integer >= 1"),
+    ({"draw": 2, "seed": -1, "vehicle.m": [1, 2]}, "seed must be an integer >= 0"),
+    ({"draw": 2}, "needs the distributions"),
+    ({"draw": 2, "design.kp": [1, 2]}, "unknown key 'design.kp'"),
+    ({"draw": 2, "factors": {"vehicle.m": [1, 2]}, "more": 1}, "unknown key 'more'"),
 ])
 def test_a_bad_scenario_list_is_refused_with_its_reason(data, words):
     with pytest.raises(ConfigError, match=words):
@@ -134,7 +159,9 @@ def _write(tmp_path, text):
 
 
 @pytest.mark.parametrize(("text", "extra", "words"), [
-    ("- vehicle.mass: 1400\n", [], "scenario 1 (s1): "),
+    ("- vehicle.mass: 1400\n", [], "scenario 1 (s1): unknown factor 'vehicle.mass' (did you mean vehicle.m?)"),
+    ("- payload.y: 0.3\n", [], "scenario 1 (s1): payload.y = 0.3 m"),
+    ("draw: 2\npayload.mass: {dist: normal, mean: 100, sd: -1}\n", [], "must be > 0"),
     ("[]\n", [], "the list of scenarios is empty"),
     ("- foo: 1\n", [], "unknown key 'foo'"),
     ("- road.iso8608.road_class: Z\n", [], "scenario 1 (s1): "),

@@ -46,8 +46,8 @@ if TYPE_CHECKING:
     from ..parameters import ParamSpec
 
 __all__ = ["Factor", "FactorSpace", "DISTRIBUTIONS", "PAYLOAD_FACTORS", "parse_factor", "factor_from_yaml",
-           "load_factors", "space_from", "apply", "payload_vehicle", "config_from_flat", "base_flat_from_args",
-           "factor_names"]
+           "load_factors", "space_from", "apply", "sample_design", "payload_vehicle", "config_from_flat",
+           "base_flat_from_args", "factor_names"]
 
 #: the distributions a factor may have
 DISTRIBUTIONS: tuple[str, ...] = ("uniform", "normal", "lognormal", "choice", "const")
@@ -102,8 +102,18 @@ def _check_value(name: str, value: Any) -> str | None:
         return None if ok else f"payload.mass = {value!r} must be a finite number >= 0 [kg]"
     if name in PAYLOAD_FACTORS:
         ok = isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
-        return None if ok else f"{name} = {value!r} must be a finite number [m]"
+        if not ok:
+            return f"{name} = {value!r} must be a finite number [m]"
+        return _lateral(value) if name == "payload.y" else None
     return _rows()[name].check(value)
+
+
+def _lateral(y: float) -> str | None:
+    """Why a lateral payload position is refused (None for 0)."""
+    if y == 0.0:
+        return None
+    return (f"payload.y = {y:g} m: the model's corners are at +-W of the centre of gravity (one half track, no "
+            "left/right split), so it cannot take a lateral CG offset; use payload.y = 0")
 
 
 @dataclass(frozen=True)
@@ -117,6 +127,8 @@ class Factor:
     params : uniform (lo, hi); normal (mean, sd); lognormal (median, sigma of ln); const (value,) for a number
     choices, weights : a choice's values and their probabilities (normalised; equal when not given);
         a ``const`` of a non-number holds its value as the one choice
+    table : the name is the parameter table's (or the payload's) and its values are checked; False: a free
+        numeric input of an analytic model (:mod:`~susp_ros.studies.functions`)
     """
 
     name: str
@@ -124,13 +136,15 @@ class Factor:
     params: tuple[float, ...] = ()
     choices: tuple[Any, ...] = ()
     weights: tuple[float, ...] = ()
+    table: bool = True
 
     def __post_init__(self) -> None:
-        _check_name(self.name)
+        if self.table:
+            _check_name(self.name)
         if self.dist not in DISTRIBUTIONS:
             raise ConfigError(f"factor {self.name}: distribution {self.dist!r} is not one of "
                               + ", ".join(DISTRIBUTIONS))
-        if self.dist in ("uniform", "normal", "lognormal") and not _is_numeric(self.name):
+        if self.dist in ("uniform", "normal", "lognormal") and self.table and not _is_numeric(self.name):
             raise ConfigError(f"factor {self.name} is not a number: give it a choice of values (choice:A,B)")
         if self.dist == "choice":
             self._check_choice()
@@ -176,6 +190,10 @@ class Factor:
         object.__setattr__(self, "weights", tuple(float(x) / sum(w) for x in w))
 
     def _value_ok(self, v: Any) -> None:
+        if not self.table:
+            if isinstance(v, bool) or not isinstance(v, int | float):
+                raise ConfigError(f"factor {self.name}: {v!r} is not a number")
+            return
         if _is_numeric(self.name) and isinstance(v, str):
             raise ConfigError(f"factor {self.name}: {v!r} is not a number")
         why = _check_value(self.name, v)
@@ -209,7 +227,7 @@ class Factor:
         """The parameter's value of one numeric sample (a choice's value; an integer parameter rounded)."""
         if not self.numeric:
             return self.choices[int(x)]
-        if self.name not in PAYLOAD_FACTORS and isinstance(_rows()[self.name].default, int) \
+        if self.table and self.name not in PAYLOAD_FACTORS and isinstance(_rows()[self.name].default, int) \
                 and not isinstance(_rows()[self.name].default, bool):
             return int(round(float(x)))
         return float(x)
@@ -452,10 +470,6 @@ def payload_vehicle(vehicle: Vehicle, mass: float, x: float = 0.0, y: float = 0.
         why = _check_value(name, v)
         if why:
             raise ParameterError(why)
-    if y != 0.0:
-        raise ParameterError(f"payload.y = {y:g} m: the model's corners are at +-W of the centre of gravity (one "
-                             "half track, no left/right split), so it cannot take a lateral CG offset; "
-                             "use payload.y = 0")
     m = vehicle.m + mass
     xc = mass * x / m
     if not -vehicle.b < xc < vehicle.a:
@@ -493,6 +507,15 @@ def config_from_flat(flat: Mapping[str, Any]) -> EpisodeConfig:
                                     controller_params=tuple(law_values(flat, law).items()) if law else ())
 
 
+def sample_design(base_design: Design, values: Mapping[str, Any]) -> Design:
+    """The design of a sample: ``base_design`` with its ``design.*`` values (the others are ignored)."""
+    from ..core.params import Design
+
+    d = base_design.as_dict()
+    d.update({k[len("design."):]: float(v) for k, v in values.items() if k.startswith("design.")})
+    return Design(**d)
+
+
 def apply(base_flat: Mapping[str, Any], base_design: Design, values: Mapping[str, Any]) -> tuple[Design, EpisodeConfig]:
     """One sample's design and episode: ``values`` (factor name -> value) over the base.
 
@@ -506,16 +529,15 @@ def apply(base_flat: Mapping[str, Any], base_design: Design, values: Mapping[str
         An unknown name, a value its parameter refuses, a payload the model cannot take.
     """
     from ..core.nonlinear import OPTION_KEYS
-    from ..core.params import Design, vehicle_from_mapping
+    from ..core.params import vehicle_from_mapping
 
     flat = dict(base_flat)
-    design = base_design.as_dict()
     payload: dict[str, float] = {}
     for k, v in values.items():
         _check_name(k)
         if k.startswith("design."):
-            design[k[len("design."):]] = float(v)
-        elif k in PAYLOAD_FACTORS:
+            continue
+        if k in PAYLOAD_FACTORS:
             payload[k[len("payload."):]] = float(v)
         else:
             flat[k] = v
@@ -524,7 +546,7 @@ def apply(base_flat: Mapping[str, Any], base_design: Design, values: Mapping[str
                                      if k.startswith("vehicle.") and k not in OPTION_KEYS})
         veh = payload_vehicle(base, payload.get("mass", 0.0), payload.get("x", 0.0), payload.get("y", 0.0))
         flat.update({f"vehicle.{k}": v for k, v in veh.as_dict().items()})
-    return Design(**design), config_from_flat(flat)
+    return sample_design(base_design, values), config_from_flat(flat)
 
 
 def base_flat_from_args(args: argparse.Namespace) -> dict[str, Any]:
@@ -547,10 +569,16 @@ def base_flat_from_args(args: argparse.Namespace) -> dict[str, Any]:
     if spectral and "road.type" not in flat:
         flat["road.type"] = "iso8608"
     law, given = controller_from_args(args)
-    mode = args.mode or ("active" if law or "active" in str(getattr(args, "design", "")) else "passive")
-    flat.update(mode=mode, duration=float(args.duration), rate=float(args.rate),
-                controller_rate=float(args.rate if args.controller_rate is None else args.controller_rate),
-                force_limit=float(args.force_limit or 0.0))
+    mode = getattr(args, "mode", None) or (
+        "active" if law or "active" in str(getattr(args, "design", "")) else "passive")
+    flat["mode"] = mode
+    # a command without one of eval's episode flags (susp optimize has no --rate ...) keeps the default
+    rate = getattr(args, "rate", None)
+    for key, value in (("duration", getattr(args, "duration", None)), ("rate", rate),
+                       ("controller_rate", getattr(args, "controller_rate", None) or rate),
+                       ("force_limit", getattr(args, "force_limit", None) or 0.0)):
+        if value is not None:
+            flat[key] = float(value)
     if law:
         flat["law"] = law
         flat.update({f"{law}.{k}": v for k, v in given.items()})

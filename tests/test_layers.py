@@ -23,6 +23,7 @@ RANK = {
     "susp_ros": 0, "errors": 0, "topics": 0, "rosenv": 1, "dds": 1,
     "core": 2, "optim": 3, "episode": 3, "bag": 4, "config": 4, "parameters": 4, "nodes": 5, "studies": 5,
     "graph": 6, "netns": 6, "plots": 6, "animate": 6, "report": 6, "report_frequency": 6, "report_nonlinear": 6,
+    "report_studies": 6,
     "commands": 7, "cli": 7,
 }
 #: rank of each module (or subpackage) of the core, lowest first: imports go to strictly lower ranks only

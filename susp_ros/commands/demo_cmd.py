@@ -156,6 +156,11 @@ def run_demo(out: Path, *, seed: int = 1, scale: float = 1.0, record: bool = Tru
     freq_lines += nonlinear_lines(nonlinear_study(seed=seed, budget=max(20, int(100 * scale))))
     timings["where the linear car stops being true (nonlinear car, batch evaluator, 2 small GAs)"] = \
         time.monotonic() - t0
+    t0 = time.monotonic()
+    _say("which parameter matters: Sobol indices of the design, the GA passive design under payload and speed")
+    from ..report_studies import studies_lines, studies_study
+    freq_lines += studies_lines(studies_study(seed=seed, mc_samples=max(20, int(100 * scale))))
+    timings["which parameter matters (Sobol, Monte Carlo; time and spectral)"] = time.monotonic() - t0
     timings["whole demo"] = time.monotonic() - t_all
     # figures are referenced relative to report.md
     rel = [Path("figures") / p.name for p in figs]

@@ -206,3 +206,33 @@ def test_susp_optimize_robust_writes_the_best_designs_breakdown(tmp_path, capsys
         assert float(row["seat_wrms"]) == pytest.approx(r["seat_wrms"], rel=1e-12)
         assert float(row["travel_max"]) == pytest.approx(max(r["travel_max"]), rel=1e-12)
         assert row["violated"].split() == [f"g{i + 1}" for i, g in enumerate(r["g"]) if g > 0]
+
+
+def test_susp_optimize_robust_with_the_base_as_its_one_scenario_is_the_plain_seeded_ga(tmp_path, capsys):
+    out = tmp_path / "summary.json"
+    assert main(["optimize", "--objective", "robust", "--scenarios", _write(tmp_path, "- {}\n"), "--budget", "8",
+                 "--pop-size", "4", "--seed", "5", "--duration", str(DURATION), "--json", "--out", str(out)]) == 0
+    capsys.readouterr()
+    s = json.loads(out.read_text())
+    plain = run("ga", BatchEvaluator("passive", EpisodeConfig(duration=DURATION), SPACE), SPACE, seed=5, budget=8,
+                pop_size=4)
+    assert s["best_objective"] == plain.best_objective
+    assert [s["best_x"][n] for n in DESIGN_NAMES] == plain.best_x.tolist()
+    assert s["history"]["best_objective"] == plain.history_best.tolist()
+
+
+def test_a_robust_trial_log_resumes_and_refuses_other_scenarios(tmp_path, capsys):
+    f = _write(tmp_path, "- vehicle.m: 1800\n")
+    log = tmp_path / "t.jsonl"
+    args = ["optimize", "--objective", "robust", "--scenarios", f, "--pop-size", "4", "--seed", "1",
+            "--duration", str(DURATION), "--json"]
+    assert main([*args, "--budget", "8", "--log", str(log)]) == 0
+    first = json.loads(capsys.readouterr().out)
+    assert main([*args, "--budget", "8", "--resume", str(log), "--out", str(tmp_path / "s.json")]) == 0
+    again = json.loads(capsys.readouterr().out)
+    assert json.loads((tmp_path / "s.json").read_text())["n_replayed"] == 8  # answered from the log
+    assert again["objective"] == first["objective"] and again["design"] == first["design"]
+    other = tmp_path / "other.yaml"
+    other.write_text("- vehicle.m: 1700\n")
+    assert main([*args[:4], str(other), *args[5:], "--budget", "8", "--resume", str(log)]) == 2
+    assert "meta" in capsys.readouterr().err

@@ -57,6 +57,8 @@ def test_mc_of_the_car_through_the_command(tmp_path, capsys):
     classes = {r["road.iso8608.road_class"] for r in _rows(out / "samples.csv")}
     assert classes <= {"B", "C", "D"} and len(classes) > 1
     assert (out / "histograms.png").exists() and (out / "scatter.png").exists()
+    assert "NaN" not in (out / "summary.json").read_text()  # standard JSON: a constraint not applied is null
+    assert s["violation"]["g11"]["p"] is None and not s["violation"]["g11"]["applied"]
 
 
 def test_morris_of_the_car_through_the_command(tmp_path, capsys):
@@ -71,6 +73,9 @@ def test_morris_of_the_car_through_the_command(tmp_path, capsys):
     (["--factor", "design.kf=9:2"], "LO 9 >= HI 2"),
     (["--factor", "payload.y=0.2"], "cannot take a lateral CG offset"),
     (["--factor", "skyhook.c_sky=1000:2000"], "skyhook.c_sky is a parameter of the skyhook law"),
+    (["--factor", "road.iso8608.speed=10:30"], "a key of the iso8608 road; the study's road is paper"),
+    (["--factor", "lqr.r=0.5:2"], "lqr.r acts on the LQR of an active episode; the study's episode is passive"),
+    (["--factor", "lqr.r=0.5:2", "--controller", "skyhook"], "under the skyhook law"),
     (["--factor", "design.kf=1:2", "--method", "spectral", "--road", "paper"], "needs an ISO 8608 road"),
     (["--factor", "design.kf=1:2", "--samples", "100"], "a power of 2"),
     (["--factor", "design.kf=1:2", "--resume"], "--resume needs --out DIR"),

@@ -345,17 +345,25 @@ def run_robust(args: argparse.Namespace) -> int:
 def scenario_configs(base: dict[str, Any], scenarios: Any, source: str = "scenarios") -> list[Any]:
     """The EpisodeConfig of each scenario: its values over the ``base`` flat mapping (the table's names and
     ``mode``, ``duration``, ``law``: :func:`susp_ros.studies.space.config_from_flat`), its road type inferred
-    (:func:`~susp_ros.optim.robust.scenario_flat`), a payload put on the vehicle."""
+    (:func:`~susp_ros.optim.robust.scenario_flat`), a payload put on the vehicle; a key that would not act on
+    the episode (a road key of another road, ``lqr.*`` without the LQR) is refused as a study's factor is
+    (:func:`~susp_ros.studies.space.check_factors`)."""
     from ..core.params import PAPER_DESIGNS
     from ..errors import ConfigError, SuspError
     from ..optim.robust import scenario_flat
-    from ..studies.space import apply
+    from ..studies.space import Factor, FactorSpace, apply, check_factors
+
+    def fixed(k: str, v: Any) -> Factor:
+        number = isinstance(v, int | float) and not isinstance(v, bool)
+        return Factor(k, "const", (float(v),)) if number else Factor(k, "const", choices=(v,))
 
     out = []
     for i, sc in enumerate(scenarios, 1):
         try:
             flat = scenario_flat(base, sc.values)
             values = {**sc.values, **({"road.type": flat["road.type"]} if "road.type" in flat else {})}
+            if sc.values:
+                check_factors(FactorSpace(tuple(fixed(k, v) for k, v in values.items())), base)
             out.append(apply(base, PAPER_DESIGNS["paper-ga-passive"], values)[1])  # the design is not used
         except SuspError as exc:
             raise ConfigError(f"{source}: scenario {i} ({sc.name}): {exc}") from None

@@ -209,13 +209,13 @@ def scenario_flat(base: Mapping[str, Any], values: Mapping[str, Any]) -> dict[st
     """The flat parameters of a scenario: ``base`` with ``values`` applied.
 
     A scenario that sets keys of one road type (``road.iso8608.*``) without ``road.type`` runs on that
-    road (as ``--road-class`` implies ``iso8608``); a scenario's road key of a type other than the
-    scenario's road would be silently unused, so it is refused.
+    road (as ``--road-class`` implies ``iso8608``).  (A key that would not act on the scenario's episode,
+    such as a road key of another type, is refused by the builder: :func:`susp_ros.studies.space.check_factors`.)
 
     Raises
     ------
     ConfigError
-        A road key of a type other than the scenario's road type, or keys of two road types.
+        Keys of two road types without ``road.type``.
     """
     out = dict(base)
     out.update(values)
@@ -224,11 +224,6 @@ def scenario_flat(base: Mapping[str, Any], values: Mapping[str, Any]) -> dict[st
         if len(kinds) > 1:
             raise ConfigError(f"keys of the roads {' and '.join(kinds)}: set road.type to say which one it runs on")
         out["road.type"] = kinds[0]
-    kind = out.get("road.type", "paper")
-    wrong = [k for k in values if k.startswith("road.") and k.count(".") >= 2 and k.split(".")[1] != kind]
-    if wrong:
-        raise ConfigError(f"{wrong[0]} is a key of the {wrong[0].split('.')[1]} road, but this scenario's road is "
-                          f"{kind!r}: it would be unused")
     return out
 
 

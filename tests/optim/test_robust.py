@@ -144,10 +144,14 @@ def test_a_bad_scenario_list_is_refused_with_its_reason(data, words):
         scenarios_from_data(data, "f.yaml")
 
 
-def test_a_road_key_of_another_road_is_refused():
+def test_a_key_that_would_not_act_on_the_scenario_is_refused():
     with pytest.raises(ConfigError, match="road.csv.speed is a key of the csv road"):
-        scenario_flat({}, {"road.type": "paper", "road.csv.speed": 3.0})
+        _configs([{"road.type": "paper", "road.csv.speed": 3.0}])
+    with pytest.raises(ConfigError, match="scenario 1 .*lqr.r acts on the LQR of an active episode"):
+        _configs([{"lqr.r": 2.0}])
     assert scenario_flat({"road.type": "paper"}, {"road.iso8608.speed": 3.0})["road.type"] == "iso8608"
+    with pytest.raises(ConfigError, match="keys of the roads csv and iso8608"):
+        scenario_flat({}, {"road.iso8608.speed": 3.0, "road.csv.speed": 3.0})
     with pytest.raises(ParameterError, match="k must be finite and >= 0"):
         RobustEvaluator("passive", [EpisodeConfig(duration=DURATION)], k=-1.0)
 
@@ -160,7 +164,7 @@ def _write(tmp_path, text):
 
 @pytest.mark.parametrize(("text", "extra", "words"), [
     ("- vehicle.mass: 1400\n", [], "scenario 1 (s1): unknown factor 'vehicle.mass' (did you mean vehicle.m?)"),
-    ("- payload.y: 0.3\n", [], "scenario 1 (s1): payload.y = 0.3 m"),
+    ("- payload.y: 0.3\n", [], "payload.y = 0.3 m: the model's corners"),
     ("draw: 2\npayload.mass: {dist: normal, mean: 100, sd: -1}\n", [], "must be > 0"),
     ("[]\n", [], "the list of scenarios is empty"),
     ("- foo: 1\n", [], "unknown key 'foo'"),

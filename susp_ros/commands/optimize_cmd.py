@@ -332,12 +332,14 @@ def run_robust(args: argparse.Namespace) -> int:
     space = SearchSpace.default(with_lqr=args.with_lqr, design_bounds=parse_bounds(args.bounds),
                                 controller=law if mode == "active" else None)
     engine = engine_from_spec(getattr(args, "dask", None))
+    bar = _Bar(quiet=args.json)  # a ProgressInfo has the progress message's fields
     try:
         ev = RobustEvaluator(mode, configs, names=[s.name for s in scenarios], how=how, k=k, space=space,
                              engine=engine, scenarios=scenarios)
         s = optimize_robust(args.method, ev, seed=args.seed, budget=args.budget, pop_size=args.pop_size or None,
-                            log=args.log, resume=args.resume)
+                            log=args.log, resume=args.resume, progress=bar)
     finally:
+        bar.close()
         engine.close()
     return _robust_output(args, s, mode)
 

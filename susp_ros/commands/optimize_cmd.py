@@ -31,11 +31,11 @@ def register(sub: Any) -> None:
     p.add_argument("--resume", metavar="LOG", default=None, help="continue the run recorded in LOG")
     p.add_argument("--out", default=None, help="also write the summary JSON here")
     p.add_argument("--json", action="store_true", help="print one JSON object")
-    p.add_argument("--objective", choices=("time", "spectral", "robust"), default="time",
-                   help="time: the paper's episode through the nodes (default); spectral: ride comfort on an "
-                        "ISO 8608 random road from the frequency responses, in this process (ga, sa, sa-scipy); "
-                        "robust: the penalised objective over the scenarios of --scenarios, in this process")
     _robust_arguments(p)
+    p.add_argument("--objective", choices=("time", "spectral", "robust"), default="time",
+                   help="time: the paper's episode through the nodes (default); robust: the penalised objective "
+                        "over the scenarios of --scenarios, in this process; spectral: ride comfort on an "
+                        "ISO 8608 random road from the frequency responses, in this process (ga, sa, sa-scipy)")
     p.set_defaults(func=run)
 
 
@@ -44,7 +44,8 @@ def _robust_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--scenarios", metavar="YAML", default=None,
                    help="--objective robust: a YAML list of scenarios, each a mapping of parameter names to values "
                         "over the base episode (e.g. road.iso8608.road_class: D, road.iso8608.speed: 35, "
-                        "vehicle.m: 1400; an optional name)")
+                        "vehicle.m: 1400, payload.mass: 300; an optional name), or draw: N seeded draws of "
+                        "distributions (docs/robust.md)")
     p.add_argument("--robust", choices=("mean-std", "worst"), default=None,
                    help="--objective robust: mean + k x (population) std of the scenarios' penalised objectives "
                         "(default), or their worst case")
@@ -312,6 +313,28 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
+class _Bar:
+    """Progress bar on stderr from /optimizer/progress messages."""
+
+    def __init__(self, quiet: bool) -> None:
+        self.quiet = quiet
+        self.shown = False
+
+    def __call__(self, m: Any) -> None:
+        if self.quiet:
+            return
+        frac = m.evaluations / max(m.budget, 1)
+        n = int(frac * 30)
+        print(f"\r  [{'#' * n}{'.' * (30 - n)}] {m.evaluations}/{m.budget} eval, best {m.best_objective:.4g}, "
+              f"feasible {m.feasible_fraction:4.0%}, {m.evaluations_per_second:6.0f} eval/s",
+              end="", file=sys.stderr, flush=True)
+        self.shown = True
+
+    def close(self) -> None:
+        if self.shown:
+            print(file=sys.stderr)
+
+
 def run_robust(args: argparse.Namespace) -> int:
     """``susp optimize --objective robust``: GA / SA / NSGA-II in this process on the scenarios' objective."""
     from ..errors import ConfigError
@@ -411,25 +434,3 @@ def _robust_output(args: argparse.Namespace, s: dict[str, Any], mode: str) -> in
     print(f"  {s['method']} seed {s['seed']}: {s['n_evals']} evaluations x {len(r['scenarios'])} scenarios in "
           f"{s['wall_time_s']:.1f} s")
     return 0
-
-
-class _Bar:
-    """Progress bar on stderr from /optimizer/progress messages."""
-
-    def __init__(self, quiet: bool) -> None:
-        self.quiet = quiet
-        self.shown = False
-
-    def __call__(self, m: Any) -> None:
-        if self.quiet:
-            return
-        frac = m.evaluations / max(m.budget, 1)
-        n = int(frac * 30)
-        print(f"\r  [{'#' * n}{'.' * (30 - n)}] {m.evaluations}/{m.budget} eval, best {m.best_objective:.4g}, "
-              f"feasible {m.feasible_fraction:4.0%}, {m.evaluations_per_second:6.0f} eval/s",
-              end="", file=sys.stderr, flush=True)
-        self.shown = True
-
-    def close(self) -> None:
-        if self.shown:
-            print(file=sys.stderr)

@@ -244,10 +244,11 @@ def breakdown_row(name: str, r: Mapping[str, Any]) -> dict[str, Any]:
             "violated": [f"g{i + 1}" for i in range(g.size) if not g[i] <= 0.0]}
 
 
-def _evaluate_scenario(item: tuple[BatchEvaluator, np.ndarray]) -> list[dict[str, Any]]:
-    """One scenario's results of a population (module level: an engine may send it to a worker)."""
-    ev, X = item
-    return ev(X)
+def _evaluate_scenario(item: tuple[int, np.ndarray], evaluators: Sequence[BatchEvaluator]) -> list[dict[str, Any]]:
+    """Scenario ``s``'s results of a population ``X`` (module level: an engine may send it to a worker; the
+    scenarios' evaluators are the engine's shared argument, which crosses the network once)."""
+    s, X = item
+    return evaluators[s](X)
 
 
 class RobustEvaluator:
@@ -299,7 +300,8 @@ class RobustEvaluator:
     def per_scenario(self, X: np.ndarray) -> list[list[dict[str, Any]]]:
         """``[s][p]``: the result dict of design p in scenario s (one batch call per scenario)."""
         X = self.space.check(X)
-        return map_ordered(self.engine, _evaluate_scenario, [(ev, X) for ev in self.evaluators])
+        return map_ordered(self.engine, _evaluate_scenario, [(s, X) for s in range(self.size)],
+                           tuple(self.evaluators))
 
     def __call__(self, X: np.ndarray) -> list[dict[str, Any]]:
         return self.combined(self.per_scenario(X))

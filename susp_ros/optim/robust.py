@@ -96,13 +96,18 @@ def check_combine(how: str, k: float | None) -> float:
 
 
 def combine(Y: Any, how: str, k: float = 0.0) -> np.ndarray:
-    """Combine per-scenario values Y (S, ...) over the scenarios (axis 0): mean + k std (ddof 0) or max."""
+    """Combine per-scenario values Y (S, ...) over the scenarios (axis 0): mean + k std (ddof 0) or max.
+
+    A failed episode's metrics (infinite or NaN: it has none) make the combination infinite or NaN, quietly;
+    its objective is the core's finite failed value.
+    """
     Y = np.asarray(Y, dtype=float)
     if how == "worst":
         return Y.max(axis=0)
     if how != "mean-std":
         raise ParameterError(f"unknown robust combination {how!r}; valid: {', '.join(COMBINES)}")
-    return Y.mean(axis=0) + k * Y.std(axis=0, ddof=STD_DDOF)
+    with np.errstate(over="ignore", invalid="ignore"):
+        return Y.mean(axis=0) + k * Y.std(axis=0, ddof=STD_DDOF)
 
 
 # -- scenario files -------------------------------------------------------------------------------

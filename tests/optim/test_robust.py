@@ -240,3 +240,15 @@ def test_a_robust_trial_log_resumes_and_refuses_other_scenarios(tmp_path, capsys
     other.write_text("- vehicle.m: 1700\n")
     assert main([*args[:4], str(other), *args[5:], "--budget", "8", "--resume", str(log)]) == 2
     assert "meta" in capsys.readouterr().err
+
+
+def test_a_failed_episodes_metrics_combine_quietly():
+    import warnings
+
+    from susp_ros.optim.robust import combine
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        y = combine(np.array([[np.inf, 1.0], [1.0, 3.0]]), "mean-std", 1.0)
+        assert not np.isfinite(y[0]) and y[1] == 2.0 + 1.0  # mean 2, population std 1
+        assert combine(np.array([[1.0, 5.0], [4.0, 3.0]]), "worst").tolist() == [4.0, 5.0]

@@ -31,10 +31,28 @@ def register(sub: Any) -> None:
     p.add_argument("--resume", metavar="LOG", default=None, help="continue the run recorded in LOG")
     p.add_argument("--out", default=None, help="also write the summary JSON here")
     p.add_argument("--json", action="store_true", help="print one JSON object")
-    p.add_argument("--objective", choices=("time", "spectral"), default="time",
-                   help="time: the paper's episode through the nodes (default); spectral: ride comfort on an "
+    _robust_arguments(p)
+    p.add_argument("--objective", choices=("time", "spectral", "robust"), default="time",
+                   help="time: the paper's episode through the nodes (default); robust: the penalised objective "
+                        "over the scenarios of --scenarios, in this process; spectral: ride comfort on an "
                         "ISO 8608 random road from the frequency responses, in this process (ga, sa, sa-scipy)")
     p.set_defaults(func=run)
+
+
+def _robust_arguments(p: argparse.ArgumentParser) -> None:
+    """The flags of ``--objective robust`` (:mod:`susp_ros.optim.robust`)."""
+    p.add_argument("--scenarios", metavar="YAML", default=None,
+                   help="--objective robust: a YAML list of scenarios, each a mapping of parameter names to values "
+                        "over the base episode (e.g. road.iso8608.road_class: D, road.iso8608.speed: 35, "
+                        "vehicle.m: 1400, payload.mass: 300; an optional name), or draw: N seeded draws of "
+                        "distributions (docs/robust.md)")
+    p.add_argument("--robust", choices=("mean-std", "worst"), default=None,
+                   help="--objective robust: mean + k x (population) std of the scenarios' penalised objectives "
+                        "(default), or their worst case")
+    p.add_argument("--k", type=float, default=None, help="--robust mean-std: the weight k of the std (>= 0; "
+                   "default 1)")
+    p.add_argument("--breakdown", metavar="FILE", default=None,
+                   help="--objective robust: write the best design's per-scenario breakdown (.csv, else JSON)")
 
 
 def parse_bounds(items: list[str]) -> dict[str, tuple[float, float]]:
@@ -260,6 +278,11 @@ def _start_client(g: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    if getattr(args, "objective", "time") == "robust":
+        return run_robust(args)
+    if any(getattr(args, a, None) is not None for a in ("scenarios", "robust", "k", "breakdown")):
+        from ..errors import ConfigError
+        raise ConfigError("--scenarios, --robust, --k and --breakdown belong to --objective robust")
     if getattr(args, "objective", "time") == "spectral":
         from .freq_cmd import run_spectral_optimize
         return run_spectral_optimize(args)
@@ -310,3 +333,104 @@ class _Bar:
     def close(self) -> None:
         if self.shown:
             print(file=sys.stderr)
+
+
+def run_robust(args: argparse.Namespace) -> int:
+    """``susp optimize --objective robust``: GA / SA / NSGA-II in this process on the scenarios' objective."""
+    from ..errors import ConfigError
+    from ..optim import SearchSpace
+    from ..optim.engine import engine_from_spec
+    from ..optim.robust import RobustEvaluator, check_combine, optimize_robust, read_scenarios
+
+    if not args.scenarios:
+        raise ConfigError("--objective robust needs --scenarios FILE (a YAML list of scenarios)")
+    how = args.robust or "mean-std"
+    k = check_combine(how, args.k)
+    scenarios = read_scenarios(args.scenarios, draw=_draw_scenarios)
+    mode = "active" if args.controller else args.mode
+    law = args.controller or "lqr"
+    base: dict[str, Any] = {**(_road_from_args(args) or {}), **(_car_from_args(args) or {}), "mode": mode,
+                            "duration": float(args.duration), **({"law": law} if args.controller else {})}
+    configs = scenario_configs(base, scenarios, f"scenario file {args.scenarios!r}")
+    space = SearchSpace.default(with_lqr=args.with_lqr, design_bounds=parse_bounds(args.bounds),
+                                controller=law if mode == "active" else None)
+    engine = engine_from_spec(getattr(args, "dask", None))
+    bar = _Bar(quiet=args.json)  # a ProgressInfo has the progress message's fields
+    try:
+        ev = RobustEvaluator(mode, configs, names=[s.name for s in scenarios], how=how, k=k, space=space,
+                             engine=engine, scenarios=scenarios)
+        s = optimize_robust(args.method, ev, seed=args.seed, budget=args.budget, pop_size=args.pop_size or None,
+                            log=args.log, resume=args.resume, progress=bar)
+    finally:
+        bar.close()
+        engine.close()
+    return _robust_output(args, s, mode)
+
+
+def scenario_configs(base: dict[str, Any], scenarios: Any, source: str = "scenarios") -> list[Any]:
+    """The EpisodeConfig of each scenario: its values over the ``base`` flat mapping (the table's names and
+    ``mode``, ``duration``, ``law``: :func:`susp_ros.studies.space.config_from_flat`), its road type inferred
+    (:func:`~susp_ros.optim.robust.scenario_flat`), a payload put on the vehicle; a key that would not act on
+    the episode (a road key of another road, ``lqr.*`` without the LQR) is refused as a study's factor is
+    (:func:`~susp_ros.studies.space.check_factors`)."""
+    from ..core.params import PAPER_DESIGNS
+    from ..errors import ConfigError, SuspError
+    from ..optim.robust import scenario_flat
+    from ..studies.space import Factor, FactorSpace, apply, check_factors
+
+    def fixed(k: str, v: Any) -> Factor:
+        number = isinstance(v, int | float) and not isinstance(v, bool)
+        return Factor(k, "const", (float(v),)) if number else Factor(k, "const", choices=(v,))
+
+    out = []
+    for i, sc in enumerate(scenarios, 1):
+        try:
+            flat = scenario_flat(base, sc.values)
+            values = {**sc.values, **({"road.type": flat["road.type"]} if "road.type" in flat else {})}
+            if sc.values:
+                check_factors(FactorSpace(tuple(fixed(k, v) for k, v in values.items())), base)
+            out.append(apply(base, PAPER_DESIGNS["paper-ga-passive"], values)[1])  # the design is not used
+        except SuspError as exc:
+            raise ConfigError(f"{source}: scenario {i} ({sc.name}): {exc}") from None
+    return out
+
+
+def _draw_scenarios(dists: Any, n: int, seed: int) -> list[dict[str, Any]]:
+    """N scenarios drawn from the distributions of a ``draw:`` file (:mod:`susp_ros.studies.space`), seeded."""
+    import numpy as np
+
+    from ..studies.space import FactorSpace, factor_from_yaml
+
+    space = FactorSpace(tuple(factor_from_yaml(k, v) for k, v in dists.items()))
+    return [space.values(x) for x in space.transform(np.random.default_rng(seed).random((n, len(space))))]
+
+
+def _robust_output(args: argparse.Namespace, s: dict[str, Any], mode: str) -> int:
+    from ..optim.robust import write_breakdown
+
+    if args.out:
+        Path(args.out).write_text(json.dumps(s, indent=1))
+    if args.breakdown:
+        write_breakdown(args.breakdown, s["breakdown"])
+    best = dict(s["best"])
+    best["optimization"] = {k: s[k] for k in ("method", "seed", "budget", "pop_size", "n_evals", "wall_time_s",
+                                              "feasible_any", "trial_log", "objective_kind", "robust") if k in s}
+    if args.json:
+        print(json.dumps(best, indent=2))
+        return 0
+    from .eval_cmd import format_table
+    r = s["robust"]
+    what = f"mean + {r['k']:g} std (population)" if r["combine"] == "mean-std" else "worst case"
+    best.setdefault("mode", mode)
+    print(f"robust objective: {what} over {len(r['scenarios'])} scenarios; metrics below combined the same way, "
+          "g the worst case")
+    print(format_table(best))
+    print(f"  {'scenario':<16} {'objective':>10} {'a_w m/s^2':>10} {'travel mm':>10} {'tyre defl mm':>12} "
+          f"{'tyre load':>10}  violated")
+    for row in s["breakdown"]:
+        print(f"  {row['scenario']:<16} {row['objective']:>10.4g} {row['seat_wrms']:>10.4f} "
+              f"{1000 * row['travel_max']:>10.1f} {1000 * row['tyre_defl_max']:>12.2f} "
+              f"{row['tyre_load_ratio_max']:>10.3f}  {' '.join(row['violated']) or '-'}")
+    print(f"  {s['method']} seed {s['seed']}: {s['n_evals']} evaluations x {len(r['scenarios'])} scenarios in "
+          f"{s['wall_time_s']:.1f} s")
+    return 0

@@ -34,13 +34,13 @@ from .simulate import HAVE_FUSED, fused_modal_metrics, modal_response, stepper_r
 
 __all__ = ["MODES", "METHODS", "EpisodeConfig", "EpisodePlan", "BatchResult", "evaluate_plan", "DesignResult",
            "evaluate", "evaluate_one", "result_to_json", "RESULT_KEYS", "CONTACT_RESULT_KEYS", "EPISODE_KEYS",
-           "validity_lines"]
+           "validity_lines", "EpisodeWatch", "may_be_invalid", "travel_beyond_stops"]
 
 RESULT_KEYS: tuple[str, ...] = METRIC_KEYS + CORNER_KEYS + ("g", "objective", "feasible")
 #: the per-wheel contact keys of a simulated episode's result (:class:`~susp_ros.core.nonlinear.Contact`)
 CONTACT_RESULT_KEYS: tuple[str, ...] = ("time_airborne", "liftoffs", "gap_max", "first_liftoff_t")
 #: the keys a simulated episode's result has beyond :data:`RESULT_KEYS` (not :func:`metrics_from_states`'s)
-EPISODE_KEYS: tuple[str, ...] = (*CONTACT_RESULT_KEYS, "validity")
+EPISODE_KEYS: tuple[str, ...] = (*CONTACT_RESULT_KEYS, "travel_beyond_stops", "validity")
 
 
 class _DesignResultKeys(TypedDict):
@@ -107,6 +107,8 @@ class DesignResult(_DesignResultKeys, total=False):
     liftoffs: list[float]
     gap_max: list[float]
     first_liftoff_t: list[float | None]
+    #: per wheel the largest travel beyond its bump or rebound stop clearance (m; 0: within both)
+    travel_beyond_stops: list[float]
     #: one line per way the model was not true to the car (empty: valid), each naming the option that models it
     validity: list[str]
 
@@ -139,6 +141,7 @@ class BatchResult:
         if "validity" in m:
             for k in CONTACT_RESULT_KEYS:
                 out[k] = [None if np.isnan(v) else float(v) for v in m[k][p]]
+            out["travel_beyond_stops"] = [float(v) for v in m["travel_beyond_stops"][p]]
             out["validity"] = list(m["validity"][p])
         out["design"] = {n: float(self.designs[p, j]) for j, n in enumerate(DESIGN_NAMES)}
         out["out_of_bounds"] = out_of_bounds(self.designs[p])[0]
@@ -224,7 +227,7 @@ def evaluate(designs: Design | Sequence[Design] | np.ndarray, cfg: EpisodeConfig
     for p in np.where(bad)[0]:
         errors[p] = refused[p]
         metrics["validity"][p] = []
-        for k in CONTACT_RESULT_KEYS:  # the stand-in's: this design was not simulated
+        for k in (*CONTACT_RESULT_KEYS, "travel_beyond_stops"):  # the stand-in's: this design was not simulated
             metrics[k][p] = np.nan if k == "first_liftoff_t" else 0.0
         metrics["objective"][p] = FAILED_OBJECTIVE
         metrics["feasible"][p] = False
@@ -277,10 +280,10 @@ def evaluate_plan(plan: EpisodePlan, q: np.ndarray, method: str = "auto",  # noq
         raise ParameterError("the modal method needs a linear law (not semi_skyhook) at the plant rate "
                              "and no force limit")
     redo = np.ones(P, dtype=bool)
-    watch: _Watch | None = None
+    watch: EpisodeWatch | None = None
     if not plan.options.linear or (plan.nonlinear is not None and method == "auto"):
         # the nonlinear car (an element on) and a nonlinear law: the compiled stepper of core.nonlinear
-        watch = _Watch(plan, q)
+        watch = EpisodeWatch(plan, q)
         acc, watch.contact = nonlinear_metrics(plan.car, q, _car_law(plan), every=plan.every,
                                                limit=plan.force_limit, fs=plan.fs, parallel=parallel, watch=watch)
         redo[:] = False
@@ -333,34 +336,78 @@ def _car_law(plan: EpisodePlan) -> Any:
 
 
 
-class _Watch:
+class EpisodeWatch:
     """What the blocks of a car episode show beyond the metrics: signed travel extremes, the contact force.
 
     ``travel`` (P, 4, 2): min and max suspension extension (m); ``load_ratio`` (P, 4): max
     ``|N - W| / W`` of the tyre's contact force N (0 while airborne) against the static load W;
-    ``contact``: :class:`~susp_ros.core.nonlinear.Contact`.
+    ``contact``: :class:`~susp_ros.core.nonlinear.Contact` (the stepper's, or with ``track_contact``
+    the :class:`~susp_ros.core.nonlinear.ContactTracker`'s of the states seen).
+
+    The batch evaluator calls it with the blocks of the road ``q`` (N+1, 4) given here; the
+    ``iso_metrics`` node, which sees the samples as they come, feeds them with :meth:`stream` and
+    :meth:`end` (the road rate of a sample needs the next sample: the last one seen is held until then).
     """
 
-    def __init__(self, plan: EpisodePlan, q: np.ndarray, idx: np.ndarray | None = None) -> None:
+    def __init__(self, plan: EpisodePlan, q: np.ndarray | None = None, idx: np.ndarray | None = None, *,
+                 track_contact: bool = False) -> None:
         self.plan = plan
         self.idx = np.arange(plan.size) if idx is None else idx
         self.q = q
-        self.qd = np.vstack([np.diff(q, axis=0), np.diff(q, axis=0)[-1:]]) * plan.fs
         n = len(self.idx)
         self.travel = np.zeros((n, 4, 2))
         self.load_ratio = np.zeros((n, 4))
         self.contact: Any = None
+        self._tracker: Any = None
+        if track_contact:
+            from .nonlinear import ContactTracker
+            self._tracker = ContactTracker(plan.car)
+        self._held: tuple[int, np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
+        self._last_rate: np.ndarray | None = None
 
     def __call__(self, k0: int, X: np.ndarray, F: np.ndarray, Fc: np.ndarray) -> None:
+        """Samples ``k0 .. k0 + nb - 1`` of the road given at construction (states ``X`` (P, 16, nb))."""
+        q = self.q
+        assert q is not None
+        nb = X.shape[2]
+        self._block(k0, X, q[k0:k0 + nb], q[k0 + nb] if k0 + nb < q.shape[0] else None)
+
+    def stream(self, k0: int, X: np.ndarray, q: np.ndarray, F: np.ndarray, Fc: np.ndarray) -> None:
+        """The next samples ``k0 ..`` in order: states ``X`` (P, 16, nb), road ``q`` (nb, 4) (m), forces (P, 4, nb)."""
+        if self._held is not None:
+            h0, hX, hq, hF, hFc = self._held
+            k0, X, q = h0, np.concatenate([hX, X], axis=2), np.concatenate([hq, q])
+            F, Fc = np.concatenate([hF, F], axis=2), np.concatenate([hFc, Fc], axis=2)
+        nb = X.shape[2]
+        if nb > 1:
+            self._block(k0, X[:, :, :-1], q[:-1], q[-1])
+        self._held = (k0 + nb - 1, X[:, :, -1:].copy(), q[-1:].copy(), F[:, :, -1:].copy(), Fc[:, :, -1:].copy())
+
+    def end(self) -> None:
+        """The episode's samples are all in: the held last one is taken (its road rate is the one before)."""
+        if self._held is not None:
+            k0, X, q, _, _ = self._held
+            self._held = None
+            self._block(k0, X, q, None)
+
+    def _block(self, k0: int, X: np.ndarray, q: np.ndarray, q_next: np.ndarray | None) -> None:
         car = self.car
         nb = X.shape[2]
+        if self._tracker is not None:
+            self._tracker.update(k0, X, q)
         s = np.einsum("ij,pjk->pik", car.Cs, X)
         self.travel[:, :, 0] = np.minimum(self.travel[:, :, 0], s.min(axis=2))
         self.travel[:, :, 1] = np.maximum(self.travel[:, :, 1], s.max(axis=2))
         if car.options.tyre_liftoff:
             v = car.model.vehicle
-            d = X[:, car.iw, :] - self.q[k0:k0 + nb].T
-            rate = X[:, car.ivw, :] - self.qd[k0:k0 + nb].T
+            # the road rate of sample k is (Q[k+1] - Q[k]) fs; the last sample's repeats the one before
+            diff = np.diff(q if q_next is None else np.vstack([q, q_next[None]]), axis=0) * self.plan.fs
+            if q_next is None:
+                last = diff[-1:] if len(diff) else self._last_rate
+                diff = np.vstack([diff, last if last is not None else np.zeros((1, 4))])
+            self._last_rate = diff[-1:]
+            d = X[:, car.iw, :] - q.T
+            rate = X[:, car.ivw, :] - diff[:nb].T
             W = car.wgap[:, :, None] * v.kt
             n = W - v.kt * d - v.ct * rate
             n = np.where((d > car.wgap[:, :, None]) | (n < 0.0), 0.0, n)
@@ -371,8 +418,19 @@ class _Watch:
         return self.plan.car
 
     def results(self, res: dict[str, np.ndarray], ok: np.ndarray) -> dict[str, np.ndarray]:
-        """The contact keys, the tyre load ratio of the contact force (lift-off on) and ``validity``."""
+        """The contact keys, the travel beyond the stops, the tyre load ratio of the contact force
+        (lift-off on) and ``validity``."""
         P = len(res["seat_wrms"])
+        if self._tracker is not None:
+            self.contact = self._tracker.contact()
+            if self.plan.options.linear:  # as the batch evaluator reports a linear car: where it may be invalid
+                keep = np.zeros(P, dtype=bool)
+                keep[self.idx] = True
+                keep &= may_be_invalid(self.plan, res, ok)
+                for k in CONTACT_RESULT_KEYS:
+                    a = getattr(self.contact, k)
+                    a[~keep[self.idx]] = np.nan if k == "first_liftoff_t" else 0.0
+                self.travel[~keep[self.idx]] = 0.0
         out: dict[str, np.ndarray] = {k: np.zeros((P, 4)) for k in CONTACT_RESULT_KEYS}
         out["first_liftoff_t"][:] = np.nan
         travel = np.zeros((P, 4, 2))
@@ -385,12 +443,24 @@ class _Watch:
             out["tyre_load_ratio_max"] = res["tyre_load_ratio_max"].copy()
             out["tyre_load_ratio_max"][self.idx] = self.load_ratio
         stops = o.stops()
+        out["travel_beyond_stops"] = travel_beyond_stops(stops, travel)
         val = np.empty(P, dtype=object)
         for p in range(P):
             val[p] = validity_lines(o.linear, o.tyre_liftoff, stops, out["first_liftoff_t"][p], travel[p]) \
                 if ok[p] else []
         out["validity"] = val
         return out
+
+
+def travel_beyond_stops(stops: np.ndarray, travel: np.ndarray) -> np.ndarray:
+    """(P, 4) per wheel the largest travel beyond its bump or rebound stop's clearance (m; 0: within both).
+
+    ``stops`` (4, 6) as :meth:`~susp_ros.core.nonlinear.CarOptions.stops`, ``travel`` (P, 4, 2) min and max
+    extension (m).
+    """
+    bump = -travel[:, :, 0] - stops[None, :, 0]
+    rebound = travel[:, :, 1] - stops[None, :, 3]
+    return np.maximum(np.maximum(bump, rebound), 0.0)
 
 
 def validity_lines(linear: bool, liftoff_on: bool, stops: np.ndarray, first_liftoff: np.ndarray,
@@ -424,19 +494,23 @@ def validity_lines(linear: bool, liftoff_on: bool, stops: np.ndarray, first_lift
     return out
 
 
-def _linear_watch(plan: EpisodePlan, q: np.ndarray, res: dict[str, np.ndarray], ok: np.ndarray,
-                  parallel: bool) -> _Watch:
-    """The contact and travel of a linear episode: zero unless the metrics say a wheel may have lifted off
-    (``tyre_load_ratio_max > 1``) or the travel passed a stop clearance; those designs are run again
-    through the car's stepper with every element off (the linear car) to find when and how far."""
+def may_be_invalid(plan: EpisodePlan, res: dict[str, np.ndarray], ok: np.ndarray) -> np.ndarray:
+    """(P,) the designs of a linear episode whose metrics say a wheel may have lifted off
+    (``tyre_load_ratio_max > 1``) or the travel passed a stop clearance (and ``ok``)."""
     stops = plan.options.stops()
     lim = np.minimum(stops[:, 0], stops[:, 3])
-    may = ok & (np.any(res["tyre_load_ratio_max"] > 1.0, axis=1) | np.any(res["travel_max"] > lim, axis=1))
-    idx = np.where(may)[0]
+    return ok & (np.any(res["tyre_load_ratio_max"] > 1.0, axis=1) | np.any(res["travel_max"] > lim, axis=1))
+
+
+def _linear_watch(plan: EpisodePlan, q: np.ndarray, res: dict[str, np.ndarray], ok: np.ndarray,
+                  parallel: bool) -> EpisodeWatch:
+    """The contact and travel of a linear episode: zero unless :func:`may_be_invalid`; those designs are run
+    again through the car's stepper with every element off (the linear car) to find when and how far."""
+    idx = np.where(may_be_invalid(plan, res, ok))[0]
     if len(idx) == 0:
-        return _Watch(plan, q, idx)
+        return EpisodeWatch(plan, q, idx)
     sub = plan.subset(idx)
-    w = _Watch(sub, q)
+    w = EpisodeWatch(sub, q)
     w.idx = idx
     with np.errstate(over="ignore", invalid="ignore"):
         _, w.contact = nonlinear_metrics(sub.car, q, _car_law(sub), every=plan.every, limit=plan.force_limit,

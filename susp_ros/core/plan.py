@@ -343,13 +343,15 @@ class EpisodePlan:
 
     @classmethod
     def for_plant(cls, vehicle: Vehicle, design: Design, mode: str, rate: float, duration: float, *,
-                  limits: Limits | None = None) -> EpisodePlan:
-        """The plant's plan of a graph episode: its own design, no law (it applies the forces it is sent).
+                  limits: Limits | None = None, options: CarOptions | None = None) -> EpisodePlan:
+        """The plant's plan of a graph episode: its own design, no law (it applies the forces it is sent),
+        the nonlinear car's ``options`` (default: every element off).
 
         ``iso_metrics`` builds the same plan (with its constraint ``limits``) for the output rows and
         the model of its metrics.
         """
-        return cls.build(vehicle, [design], mode=mode, law=None, fs=rate, duration=duration, limits=limits)
+        return cls.build(vehicle, [design], mode=mode, law=None, fs=rate, duration=duration, limits=limits,
+                         options=options)
 
     @classmethod
     def for_controller(cls, vehicle: Vehicle, design: Design, law: str, law_values: Mapping[str, Any], *,

@@ -9,6 +9,7 @@ from .lockstep import (
     Fail,
     LockstepEpisode,
     LockstepPlant,
+    NonlinearLockstepPlant,
     Phase,
     PublishClock,
     PublishFeedback,
@@ -21,5 +22,6 @@ from .lockstep import (
 )
 
 __all__ = ["AwaitReaders", "CallReset", "Done", "EpisodeSettings", "Fail", "LockstepEpisode", "LockstepPlant",
-           "Phase", "PublishClock", "PublishFeedback", "PublishState", "ResetAnswer", "StepsDone", "Warn",
+           "NonlinearLockstepPlant", "Phase", "PublishClock", "PublishFeedback", "PublishState", "ResetAnswer",
+           "StepsDone", "Warn",
            "build_plant", "goal_error"]

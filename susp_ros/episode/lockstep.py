@@ -43,19 +43,21 @@ from __future__ import annotations
 import enum
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Protocol
 
 import numpy as np
 
 from ..core.metrics import backward_jerk
 from ..core.model import OUT, outputs
+from ..core.nonlinear import CarOptions, CarStepper, corrected_outputs
 from ..core.params import Design, Vehicle
 from ..core.plan import EpisodePlan
 from ..core.simulate import Stepper
 from ..topics import reset_service_name
 
-__all__ = ["Phase", "EpisodeSettings", "ResetReply", "ResetAnswer", "PlantStepper", "LockstepPlant", "build_plant",
+__all__ = ["Phase", "EpisodeSettings", "ResetReply", "ResetAnswer", "PlantStepper", "LockstepPlant",
+           "NonlinearLockstepPlant", "build_plant",
            "LockstepEpisode",
            "CallReset", "AwaitReaders", "PublishClock", "PublishState", "PublishFeedback", "Warn", "StepsDone",
            "Fail", "Done", "CONTROLLER", "goal_error"]
@@ -113,12 +115,14 @@ class PublishClock:
 
 @dataclass(frozen=True)
 class PublishState:
-    """State ``x`` (16,) of step ``step`` at sim time ``t`` with its outputs ``y`` (model.OUTPUT_NAMES order)."""
+    """State ``x`` (16,) of step ``step`` at sim time ``t`` with its outputs ``y`` (model.OUTPUT_NAMES order) and
+    the suspension elements' forces ``element_force`` (4,) (N; zero for the linear car)."""
 
     step: int
     t: float
     x: np.ndarray
     y: np.ndarray
+    element_force: np.ndarray = field(default_factory=lambda: np.zeros(4))
 
 
 @dataclass(frozen=True)
@@ -165,7 +169,12 @@ Action = CallReset | AwaitReaders | PublishClock | PublishState | PublishFeedbac
 
 # ------------------------------------------------------------------- plant
 class PlantStepper(Protocol):
-    """What the machine integrates through: a state, one exact step, the output equation."""
+    """What the machine integrates through: a state, one step, the output equation, the elements' forces.
+
+    ``outputs(x, q, f)`` is the output vector of the current state ``x`` over road ``q`` with the commanded
+    force ``f`` held over the last step (the actuator's force rows are the force it delivered), and
+    ``element_force()`` the suspension elements' forces at the current state (zero for the linear car).
+    """
 
     @property
     def x(self) -> np.ndarray: ...
@@ -173,6 +182,8 @@ class PlantStepper(Protocol):
     def step(self, q_k: np.ndarray, q_k1: np.ndarray, f_k: np.ndarray) -> None: ...
 
     def outputs(self, x: np.ndarray, q: np.ndarray, f: np.ndarray) -> np.ndarray: ...
+
+    def element_force(self) -> np.ndarray: ...
 
 
 @dataclass
@@ -195,14 +206,54 @@ class LockstepPlant:
     def outputs(self, x: np.ndarray, q: np.ndarray, f: np.ndarray) -> np.ndarray:
         return outputs(self.cx, self.dq, self.df, x, q, f)
 
+    def element_force(self) -> np.ndarray:
+        return np.zeros(4)
+
+
+_FORCE_ROWS = np.array([OUT[f"force_{i}"] for i in range(1, 5)])
+
+
+@dataclass
+class NonlinearLockstepPlant:
+    """One design's nonlinear car (an element of :class:`~susp_ros.core.nonlinear.CarOptions` on): the compiled
+    stepper :class:`~susp_ros.core.nonlinear.CarStepper`, one plant step per :meth:`step`, and the output rows
+    with the elements' forces (:func:`~susp_ros.core.nonlinear.corrected_outputs`)."""
+
+    stepper: CarStepper
+    cx: np.ndarray  #: (n_out, 16)
+    dq: np.ndarray  #: (n_out, 4)
+    df: np.ndarray  #: (n_out, 4)
+
+    @property
+    def x(self) -> np.ndarray:
+        """The state (16,) at the last step (a copy: the stepper's state moves on)."""
+        return self.stepper.x[0].copy()
+
+    def step(self, q_k: np.ndarray, q_k1: np.ndarray, f_k: np.ndarray) -> None:
+        self.stepper.step(q_k, q_k1, f_k)
+
+    def outputs(self, x: np.ndarray, q: np.ndarray, f: np.ndarray) -> np.ndarray:
+        """The outputs with the delivered force (the actuator's lag, when on, stands between ``f`` and it)."""
+        F = self.stepper.force[0]
+        fc = self.element_force()
+        return corrected_outputs(self.cx[None], self.dq[None], self.df[None], _FORCE_ROWS, x[None, :, None],
+                                 q[:, None], F[None, :, None], fc[None, :, None])[0, :, 0]
+
+    def element_force(self) -> np.ndarray:
+        return self.stepper.element_forces()[0].copy()
+
 
 def build_plant(vehicle: Vehicle, design: Design, rate: float, mode: str = "passive",
-                duration: float = 10.0) -> LockstepPlant:
+                duration: float = 10.0, options: CarOptions | None = None,
+                ) -> LockstepPlant | NonlinearLockstepPlant:
     """The plant of one episode: the plan of ``design`` on ``vehicle`` at ``rate`` [Hz]
     (:meth:`~susp_ros.core.plan.EpisodePlan.for_plant`: discretised with the road-rate input, tyre
-    damping, and the output rows).  The one place the lockstep episode builds its model."""
-    plan = EpisodePlan.for_plant(vehicle, design, mode, rate, duration)
+    damping, and the output rows), with the nonlinear car's ``options`` (default: every element off, the
+    linear stepper).  The one place the lockstep episode builds its model."""
+    plan = EpisodePlan.for_plant(vehicle, design, mode, rate, duration, options=options)
     cx, dq, df = plan.output_rows()
+    if not plan.options.linear:
+        return NonlinearLockstepPlant(stepper=CarStepper(plan.car, plan.n_steps), cx=cx[0], dq=dq[0], df=df[0])
     return LockstepPlant(stepper=plan.stepper(), cx=cx[0], dq=dq[0], df=df[0])
 
 
@@ -485,7 +536,7 @@ class LockstepEpisode:
         y[_JERK] = backward_jerk(acc[:, None], self.s.rate, self.acc_prev if k > 0 else None)[:, 0]
         self.acc_prev = acc
         t = k * self.dt
-        out.append(PublishState(k, t, x, y))
+        out.append(PublishState(k, t, x, y, self.plant.element_force()))
         self.last_progress = now
         if k % self.feedback_every == 0 or k == self.n_steps:
             out.append(PublishFeedback(k / max(self.n_steps, 1), t, k))

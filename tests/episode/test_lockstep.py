@@ -258,6 +258,9 @@ def test_diverged_state_fails_the_episode():
         def outputs(self, x: Any, q: Any, f: Any) -> np.ndarray:
             return np.zeros(len(OUTPUT_NAMES))
 
+        def element_force(self) -> np.ndarray:
+            return np.zeros(4)
+
     ep = LockstepEpisode(Diverging(), EpisodeSettings(episode_id=7, duration=0.01, rate=1000.0))
     started(ep)
     acts = ep.road_sample(7, 0, [0.0] * 4, 0.0) + ep.road_sample(7, 1, [0.0] * 4, 0.0)

@@ -23,7 +23,7 @@ import numpy as np
 
 from ..jit import njit_variant
 
-__all__ = ["kernel"]
+__all__ = ["kernel", "contact_block", "element_forces"]
 
 _KERNELS: dict[bool, Callable[..., None]] = {}
 
@@ -75,6 +75,52 @@ def _corrections(z, qa, qd, u, p, susp_on, tyre_on, rate_on, Cs, Cv, iw, ivw, wg
             out[col + i] = min(max(r, -rlim), rlim) - r
 
 
+@numba.njit(cache=True, nogil=True, inline="always")
+def _contact(g, k, dt, gprev, st, i):  # pragma: no cover - compiled
+    """The contact statistics ``st`` (time airborne, lift-offs, largest gap, first lift-off) of one wheel ``i``
+    after its gap ``g`` (m, positive: airborne) at sample ``k`` (``gprev[i]``: the gap at sample k - 1)."""
+    if k > 0:
+        g0 = gprev[i]
+        if g > 0.0 and g0 > 0.0:
+            st[0] += dt
+        elif g > 0.0 or g0 > 0.0:
+            gp, gn = (g, g0) if g > 0.0 else (g0, g)
+            st[0] += dt * gp / (gp - gn)
+        if g > 0.0 and g0 <= 0.0:
+            st[1] += 1.0
+            if np.isnan(st[3]):
+                st[3] = (k - 1) * dt + dt * (-g0) / (g - g0)
+    st[2] = max(st[2], g)
+    gprev[i] = g
+
+
+@numba.njit(cache=True, nogil=True)
+def contact_block(G, k0, dt, gprev, stat):  # pragma: no cover - compiled
+    """The contact statistics after the gaps ``G`` (P, 4, nb) (m) of samples ``k0 .. k0 + nb - 1``: the rule
+    the stepper applies at every sample, for gaps computed elsewhere (the ``iso_metrics`` node's states);
+    ``gprev`` (P, 4) and ``stat`` (P, 4, 4) carried from block to block as :func:`_block` carries them."""
+    P, _, nb = G.shape
+    for p in range(P):
+        for j in range(nb):
+            for i in range(4):
+                _contact(G[p, i, j], k0 + j, dt, gprev[p], stat[p, i], i)
+
+
+@numba.njit(cache=True, nogil=True)
+def element_forces(z_all, Cs, Cv, dmp_b, dmp_s, dmp_i, dmp_n, spr_b, spr_s, spr_i, spr_n, cscale, kscale, stops,
+                   out):  # pragma: no cover - compiled
+    """The suspension elements' correction forces (P, 4) (N) at the states ``z_all`` (P, n): what the stepper
+    reports as ``Fc`` at a sample (curves beyond their linear part, stops), for a car stepped one sample at a time."""
+    P = z_all.shape[0]
+    dummy = np.zeros(4)
+    iw = np.zeros(4, dtype=np.int64)
+    wgap = np.zeros((P, 4))
+    for p in range(P):
+        _corrections(z_all[p], dummy, dummy, dummy, p, True, False, False, Cs, Cv, iw, iw, wgap, 0.0, 0.0,
+                     dmp_b, dmp_s, dmp_i, dmp_n, spr_b, spr_s, spr_i, spr_n, cscale, kscale, stops, 1.0, 0.0,
+                     out[p])
+
+
 def _block(  # noqa: C901 - the compiled loop nest, kept whole for numba
         Phi, Bq0, Bq1, Gd, Bn1, BnS, susp_on, tyre_on, rate_on, Cs, Cv, iw, ivw, wgap, kt, ct,
         dmp_b, dmp_s, dmp_i, dmp_n, spr_b, spr_s, spr_i, spr_n, cscale, kscale, stops, tau, rlim, nfa,
@@ -114,20 +160,7 @@ def _block(  # noqa: C901 - the compiled loop nest, kept whole for numba
                 F[p, i, j] = z[16 + i] if nfa else u[i]
             # contact: the gap of each wheel at sample k
             for i in range(4):
-                g = z[iw[i]] - q[k, i] - wgap[p, i]
-                if k > 0:
-                    g0 = gprev[p, i]
-                    if g > 0.0 and g0 > 0.0:
-                        stat[p, i, 0] += dt
-                    elif g > 0.0 or g0 > 0.0:
-                        gp, gn = (g, g0) if g > 0.0 else (g0, g)
-                        stat[p, i, 0] += dt * gp / (gp - gn)
-                    if g > 0.0 and g0 <= 0.0:
-                        stat[p, i, 1] += 1.0
-                        if np.isnan(stat[p, i, 3]):
-                            stat[p, i, 3] = (k - 1) * dt + dt * (-g0) / (g - g0)
-                stat[p, i, 2] = max(stat[p, i, 2], g)
-                gprev[p, i] = g
+                _contact(z[iw[i]] - q[k, i] - wgap[p, i], k, dt, gprev[p], stat[p, i], i)
             if k + 1 >= n1:
                 if susp_on:
                     _corrections(z, q[k], qd[k - 1], u, p, susp_on, False, False, Cs, Cv, iw, ivw, wgap, kt, ct,

@@ -52,7 +52,7 @@ from ...errors import ConfigError, ParameterError
 from ..rules import require
 
 __all__ = ["AXLES", "CORNER_AXLE", "Curve", "CarOptions", "load_curve", "linear_curve", "car_options_from_mapping",
-           "OPTION_KEYS"]
+           "OPTION_KEYS", "option_reason"]
 
 AXLES: tuple[str, str] = ("front", "rear")
 #: axle of each corner, in the model's corner order FL, RL, FR, RR
@@ -260,3 +260,29 @@ def car_options_from_mapping(flat: Mapping[str, Any], *, base: str | Path | None
                 v = str(Path(base) / v)
             kw[name] = v
     return CarOptions(**kw)
+
+
+def option_reason(name: str, value: Any) -> str | None:
+    """Why ``value`` cannot be the option ``name`` (``vehicle.<option>``) on its own, or None: a bool for
+    ``tyre_liftoff``, a readable curve file (or empty) for a curve, the core's rule for a number.
+
+    The rule between options (a rate limit needs a bandwidth) is :class:`CarOptions`'.
+    """
+    field_name = name[len("vehicle."):] if name.startswith("vehicle.") else name
+    if f"vehicle.{field_name}" not in OPTION_KEYS:
+        return f"{name!r} is not an option of the car"
+    if field_name == "tyre_liftoff":
+        return None if isinstance(value, bool | np.bool_) else f"vehicle.tyre_liftoff = {value!r} must be true or false"
+    if field_name.endswith(("_curve_front", "_curve_rear")):
+        if not isinstance(value, str):
+            return f"vehicle.{field_name} = {value!r} must be a CSV file's path or empty"
+        if value == "":
+            return None
+        try:
+            load_curve(value)
+        except ConfigError as exc:
+            return f"vehicle.{field_name}: {exc}"
+        return None
+    from ..rules import reason
+
+    return reason(f"vehicle.{field_name}", value)

@@ -24,7 +24,8 @@ from ..model import OUT, FullCarModel, output_matrices, outputs
 from ..params import DESIGN_NAMES
 from .options import CarOptions, Curve
 
-__all__ = ["NonlinearCar", "Contact", "nonlinear_response", "nonlinear_metrics", "corrected_outputs"]
+__all__ = ["NonlinearCar", "Contact", "CarStepper", "ContactTracker", "nonlinear_response", "nonlinear_metrics",
+           "corrected_outputs"]
 
 #: per wheel statistics of :class:`Contact`, in this order
 CONTACT_KEYS = ("time_airborne", "liftoffs", "gap_max", "first_liftoff_t")
@@ -45,6 +46,20 @@ class Contact:
     liftoffs: np.ndarray
     gap_max: np.ndarray
     first_liftoff_t: np.ndarray
+
+    @staticmethod
+    def new_stat(P: int) -> tuple[np.ndarray, np.ndarray]:
+        """The stepper's carried contact state of P designs: the previous gaps (P, 4) and the statistics (P, 4, 4)."""
+        stat = np.zeros((P, 4, 4))
+        stat[:, :, 3] = np.nan
+        return np.zeros((P, 4)), stat
+
+    @classmethod
+    def from_stat(cls, stat: np.ndarray) -> Contact:
+        """The statistics the stepper accumulated (``stat`` (P, 4, 4), in the order of :data:`CONTACT_KEYS`)."""
+        out = stat.copy()
+        out[:, :, 2] = np.maximum(out[:, :, 2], 0.0)
+        return cls(*(out[:, :, i].copy() for i in range(4)))
 
 
 def _pack(curves: tuple[Curve | None, ...]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -199,9 +214,7 @@ def nonlinear_response(car: NonlinearCar, q: np.ndarray, on_block: Callable[[int
     if x0 is not None:
         z[:, :16] = x0
     u = np.zeros((P, 4))
-    gprev = np.zeros((P, 4))
-    stat = np.zeros((P, 4, 4))
-    stat[:, :, 3] = np.nan
+    gprev, stat = Contact.new_stat(P)
     b = max(1, min(int(block), n1))
     X = np.empty((P, 16, b))
     F = np.empty((P, 4, b))
@@ -209,7 +222,7 @@ def nonlinear_response(car: NonlinearCar, q: np.ndarray, on_block: Callable[[int
     run = kernel(bool(parallel))
     lim = np.inf if limit is None else float(limit)
     o = car
-    T = [np.ascontiguousarray(a.transpose(0, 2, 1)) for a in (o.Phi, o.Bq0, o.Bq1, o.Gd, o.Bn1, o.BnS)]
+    T = _transposed(car)
     for k0 in range(0, n1, b):
         nb = min(b, n1 - k0)
         run(*T, o.susp_on, o.tyre_on, o.rate_on, o.Cs, o.Cv, o.iw,
@@ -217,8 +230,114 @@ def nonlinear_response(car: NonlinearCar, q: np.ndarray, on_block: Callable[[int
             o.kscale, o.stops, float(o.tau), float(o.rlim), o.nfa, kind, K, semi, Vb, Vw, cmd, int(every), lim, q, qd,
             o.substeps, o.dt, k0, nb, z, u, gprev, stat, X, F, Fc)
         on_block(k0, X[:, :, :nb], F[:, :, :nb], Fc[:, :, :nb])
-    stat[:, :, 2] = np.maximum(stat[:, :, 2], 0.0)
-    return Contact(*(stat[:, :, i].copy() for i in range(4)))
+    return Contact.from_stat(stat)
+
+
+def _transposed(car: NonlinearCar) -> list[np.ndarray]:
+    """The car's step matrices as the kernel takes them, (P, inputs, n)."""
+    return [np.ascontiguousarray(a.transpose(0, 2, 1)) for a in (car.Phi, car.Bq0, car.Bq1, car.Gd, car.Bn1, car.BnS)]
+
+
+class CarStepper:
+    """The nonlinear car stepped one plant step at a time with commanded forces: the plant node's lockstep.
+
+    The same compiled kernel as :func:`nonlinear_response` (a controller outside: commanded forces, held by
+    the caller), called for one sample at a time: :meth:`step` integrates sample k to k + 1 from the road
+    samples ``q_k``, ``q_k1`` (m) with the commanded forces ``f_k`` (N) over the step, through the actuator's
+    lag and rate limit when they are on.  After it :attr:`x` is the car's state at k + 1, :attr:`force` the
+    actuator's delivered force there (what :func:`nonlinear_response` reports at that sample) and
+    :meth:`element_forces` the suspension elements' correction forces there (its ``Fc``).  Episodes of
+    at most ``n_steps`` steps from rest.
+    """
+
+    def __init__(self, car: NonlinearCar, n_steps: int) -> None:
+        from .kernel import kernel
+
+        self.car = car
+        P, n = car.size, car.Phi.shape[1]
+        n1 = int(n_steps) + 1
+        self.k = 0
+        self.q = np.zeros((max(n1, 2), 4))
+        self.qd = np.zeros((max(n1 - 1, 1), 4))
+        self.cmd = np.zeros((P, max(n1, 2), 4))
+        self.z = np.zeros((P, n))
+        self.u = np.zeros((P, 4))
+        self.gprev, self.stat = Contact.new_stat(P)
+        self._X = np.empty((P, 16, 1))
+        self._F = np.empty((P, 4, 1))
+        self._Fc = np.empty((P, 4, 1))
+        self._fc = np.zeros((P, 4))
+        self._T = _transposed(car)
+        self._K = np.zeros((P, 4, 16))
+        self._semi = np.zeros((P, 3))
+        self._V = np.zeros((4, 16))
+        self._run = kernel(False)
+
+    @property
+    def x(self) -> np.ndarray:
+        """(P, 16) the car's state at the current sample."""
+        return self.z[:, :16]
+
+    @property
+    def force(self) -> np.ndarray:
+        """(P, 4) the actuator's force at the current sample (N): the lag's state, or (ideal actuator) the
+        commanded force held over the step that ended there."""
+        return self.z[:, 16:20] if self.car.nfa else self.u
+
+    def step(self, q_k: np.ndarray, q_k1: np.ndarray, f_k: np.ndarray) -> None:
+        """Integrate from the current sample k to k + 1 (road ``q_k`` -> ``q_k1`` (4,), commanded forces ``f_k``
+        (4,) or (P, 4) held over the step)."""
+        o, k = self.car, self.k
+        if k + 1 >= self.q.shape[0]:
+            raise ParameterError(f"the episode has {self.q.shape[0] - 1} steps; step {k + 1} is beyond it")
+        self.q[k] = q_k
+        self.q[k + 1] = q_k1
+        self.qd[k] = (self.q[k + 1] - self.q[k]) / o.dt
+        self.cmd[:, k] = f_k
+        v = o.model.vehicle
+        self._run(*self._T, o.susp_on, o.tyre_on, o.rate_on, o.Cs, o.Cv, o.iw, o.ivw, o.wgap, float(v.kt),
+                  float(v.ct), *o.damper, *o.spring, o.cscale, o.kscale, o.stops, float(o.tau), float(o.rlim), o.nfa,
+                  3, self._K, self._semi, self._V, self._V, self.cmd, 1, np.inf, self.q, self.qd, o.substeps, o.dt,
+                  k, 1, self.z, self.u, self.gprev, self.stat, self._X, self._F, self._Fc)
+        self.k = k + 1
+
+    def element_forces(self) -> np.ndarray:
+        """(P, 4) the suspension elements' correction forces at the current sample (N; zero where linear)."""
+        o = self.car
+        if not o.susp_on:
+            self._fc[:] = 0.0
+            return self._fc
+        from .kernel import element_forces
+
+        element_forces(self.z, o.Cs, o.Cv, *o.damper, *o.spring, o.cscale, o.kscale, o.stops, self._fc)
+        return self._fc
+
+
+class ContactTracker:
+    """The per-wheel :class:`Contact` of an episode from its gaps, block by block (states recorded elsewhere).
+
+    The stepper's rule (:func:`~.kernel.contact_block`), applied to the gaps ``Z_i - Q_i - W_i / kt`` that
+    :meth:`gaps` computes as the stepper does: the ``iso_metrics`` node's contact from the plant's states.
+    """
+
+    def __init__(self, car: NonlinearCar) -> None:
+        self.car = car
+        self.gprev, self.stat = Contact.new_stat(car.size)
+
+    def gaps(self, X: np.ndarray, q: np.ndarray) -> np.ndarray:
+        """(P, 4, nb) the gap between each tyre and the road (m, positive: airborne) of states ``X`` (P, 16, nb)
+        over road samples ``q`` (nb, 4)."""
+        return np.ascontiguousarray(X[:, self.car.iw, :] - q.T[None] - self.car.wgap[:, :, None])
+
+    def update(self, k0: int, X: np.ndarray, q: np.ndarray) -> None:
+        """Samples ``k0 .. k0 + nb - 1``: states ``X`` (P, 16, nb) over road ``q`` (nb, 4), in order."""
+        from .kernel import contact_block
+
+        if X.shape[2]:
+            contact_block(self.gaps(X, q), int(k0), float(self.car.dt), self.gprev, self.stat)
+
+    def contact(self) -> Contact:
+        return Contact.from_stat(self.stat)
 
 
 def corrected_outputs(Cx: np.ndarray, Dq: np.ndarray, Df: np.ndarray, force_rows: np.ndarray, X: np.ndarray,

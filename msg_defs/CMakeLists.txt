@@ -12,6 +12,8 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/VehicleState.msg"
   "msg/Design.msg"
   "msg/Vehicle.msg"
+  "msg/Curve.msg"
+  "msg/CarOptions.msg"
   "msg/EpisodeResult.msg"
   "msg/EpisodeProgress.msg"
   "msg/OptimizerProgress.msg"

@@ -83,6 +83,16 @@ from susp_ros.core.nonlinear import CarOptions
 for par in (True, False):  # the nonlinear car's compiled stepper (about a minute to compile from scratch)
     evaluate(list(PAPER_DESIGNS.values()), EpisodeConfig(duration=1.0, options=CarOptions(tyre_liftoff=True)),
              parallel=par)
+import numpy as np  # the plant's car one step at a time and iso_metrics' contact of its states
+from susp_ros.core.evaluate import EpisodeWatch
+from susp_ros.core.plan import EpisodePlan
+from susp_ros.episode import build_plant
+plant = build_plant(Vehicle(), PAPER_DESIGNS["paper-ga-passive"], 1000.0, "passive", 0.01,
+                    CarOptions(tyre_liftoff=True, bump_stop_k_front=1e4))
+plant.step(np.zeros(4), np.zeros(4), np.zeros(4)); plant.element_force()
+w = EpisodeWatch(EpisodePlan.for_plant(Vehicle(), PAPER_DESIGNS["paper-ga-passive"], "passive", 1000.0, 0.01),
+                 track_contact=True)
+w.stream(0, np.zeros((1, 16, 2)), np.zeros((2, 4)), np.zeros((1, 4, 2)), np.zeros((1, 4, 2))); w.end()
 WARM
   mark package "$h"
 fi

@@ -132,6 +132,10 @@ class ParamSpec:
                 from .core.road import parameter_reason  # the road classes answer their keys
 
                 return parameter_reason(self.name, value)
+            if self.name.endswith(("_curve_front", "_curve_rear")):
+                from .core.nonlinear import option_reason  # a curve file: readable, a valid curve
+
+                return option_reason(self.name, value)
             return core_reason(self.name, value)
         if isinstance(self.default, int | float):
             return self.rule().reason(self.name, value)
@@ -238,13 +242,15 @@ def _car_rows() -> list[ParamSpec]:
 
 def _option_rows() -> list[ParamSpec]:
     """The nonlinear car's elements (``vehicle.<option>``, :mod:`susp_ros.core.nonlinear`), every one off by
-    default; the batch evaluator's (the plant node does not step them yet), ``--car-option KEY=VALUE``."""
+    default: the batch evaluator's and the plant's (which sends them to the other nodes with each reset),
+    ``--car-option KEY=VALUE``."""
     from dataclasses import fields
 
     from .core.nonlinear import CarOptions
 
     out: list[ParamSpec] = []
-    kw: dict[str, Any] = {"nodes": ("evaluator",), "flag": "--car-option", "commands": ("eval", "optimize")}
+    kw: dict[str, Any] = {"nodes": ("plant", "evaluator"), "flag": "--car-option",
+                          "commands": ("eval", "optimize", "sim")}
     for f in fields(CarOptions):
         name = f"vehicle.{f.name}"
         if f.name == "tyre_liftoff":

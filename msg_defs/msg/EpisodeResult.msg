@@ -41,6 +41,14 @@ float64 seat_crest_factor       # peak / RMS of the weighted seat acceleration (
 float64 body_mtvv               # MTVV of the weighted sprung-mass acceleration (m/s^2)
 float64 body_vdv                # vibration dose value, sprung mass at the CG (m/s^1.75)
 
+# contact and validity (issue 19); with vehicle.tyre_liftoff off they say when the linear tyre pulled the wheel down
+float64[4] time_airborne        # time each wheel spent off the road, gap interpolated between samples (s)
+uint32[4] liftoffs              # contact-to-air transitions per wheel (-)
+float64[4] gap_max              # largest gap between tyre and road per wheel, 0 if it never left (m)
+float64[4] first_liftoff_t      # first lift-off per wheel, NaN if never (s)
+float64[4] travel_beyond_stops  # largest travel beyond the bump or rebound stop clearance per wheel, 0 within (m)
+string[] validity               # one line per way the model was not true to the car, naming the option that models it (-)
+
 float64[17] g                   # constraint values g1..g17, feasible when all <= 0 (units of each constraint)
 float64 objective               # penalised objective Y = f + alpha * sum(max(0, g_i)) (m/s^2)
 bool feasible                   # true if every g_i <= 0

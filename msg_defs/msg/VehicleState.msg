@@ -31,6 +31,9 @@ float64[4] wheel_velocity     # unsprung-mass vertical velocity dZ_i/dt (m/s)
 float64[4] suspension_travel  # body corner minus wheel displacement (m), positive = extension
 float64[4] tyre_deflection    # wheel minus road elevation Z_i - Q_i (m), negative = compression
 float64[4] road_elevation     # road elevation Q_i used at this step (m)
-float64[4] actuator_force     # actuator force F_i that acted over the step ending at t_k, zero at k = 0 (N)
+float64[4] actuator_force     # actuator force F_i that acted over the step ending at t_k, zero at k = 0 (N);
+                              # with the actuator's lag (vehicle.actuator_bandwidth_hz) the force it delivers at t_k
+float64[4] element_force      # force of the nonlinear suspension elements at t_k beyond the linear spring and
+                              # damper (curves, bump and rebound stops), body up positive; zero for the linear car (N)
 
 float64[16] x                 # raw state X1..X16 = Zp, Zp', Z, Z', phi, phi', theta, theta', Z1, Z1', Z2, Z2', Z3, Z3', Z4, Z4' (SI: m, m/s, rad, rad/s)

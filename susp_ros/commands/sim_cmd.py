@@ -20,7 +20,7 @@ def register(sub: Any) -> None:
                                    "While it runs, other terminals can subscribe to every topic.")
     p.add_argument("--design", default="paper-ga-passive", help="preset name or YAML file with design.*")
     from ..parameters import add_flags
-    add_flags(p, "sim")  # --mode, --duration, --realtime, --rate-factor, the law's and the road's
+    add_flags(p, "sim")  # --mode, --duration, --realtime, --rate-factor, the law's, the road's, --car-option
     p.add_argument("--params-file", action="append", default=[], metavar="YAML",
                    help="extra ROS parameter files for the nodes (may repeat)")
     p.add_argument("--record", metavar="DIR", default=None, help="also record the episode as an MCAP bag in DIR")
@@ -51,6 +51,7 @@ def run(args: argparse.Namespace) -> int:
     controller = None
     extra: dict[str, dict[str, Any]] = {"plant": {"realtime": bool(args.realtime),
                                                   "rate_factor": float(args.rate_factor)}}
+    extra["plant"].update(_car_params(args))
     road = _road_params(args)
     if road:
         extra["road_profile"] = road
@@ -89,6 +90,22 @@ def run(args: argparse.Namespace) -> int:
         print(format_table(r))
         print(f"  wall time {wall:.1f} s")
     return 0 if r.get("error") is None else 1
+
+
+def _car_params(args: argparse.Namespace) -> dict[str, Any]:
+    """The plant's ``vehicle.<option>`` parameters of the ``--car-option`` flags (checked here, together; curve
+    files by their absolute path, which every node process reads alike)."""
+    from ..config import car_option_flags
+    from ..core.nonlinear import car_options_from_mapping
+
+    car = car_option_flags(args)
+    car_options_from_mapping(car)  # a bad value or combination fails here, before any process starts
+    for k, v in car.items():
+        if k.endswith(("_curve_front", "_curve_rear")) and isinstance(v, str) and v:
+            car[k] = str(Path(v).resolve())
+        elif isinstance(v, int) and not isinstance(v, bool):
+            car[k] = float(v)  # a double parameter (a YAML 50000 is an integer)
+    return car
 
 
 def _road_params(args: argparse.Namespace) -> dict[str, Any]:

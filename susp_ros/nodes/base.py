@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import rclpy
 from rcl_interfaces.msg import SetParametersResult
@@ -19,6 +19,9 @@ from ..errors import ConfigError
 from .lane import Lane
 from .params import ParamSpec
 from .qos import lockstep_qos
+
+if TYPE_CHECKING:
+    from ..core.nonlinear import CarOptions
 
 __all__ = ["SuspNode"]
 
@@ -83,8 +86,16 @@ class SuspNode(Node):
         return {n: self.get_parameter(n).value for n in self._specs if n.startswith(prefix)}
 
     def vehicle(self) -> Vehicle:
-        """The vehicle parameters as declared now."""
-        return Vehicle(**{k[len("vehicle."):]: v for k, v in self.snapshot("vehicle.").items()})
+        """The vehicle parameters as declared now (the fields of :class:`~susp_ros.core.params.Vehicle`)."""
+        from ..core.nonlinear import OPTION_KEYS
+
+        return Vehicle(**{k[len("vehicle."):]: v for k, v in self.snapshot("vehicle.").items() if k not in OPTION_KEYS})
+
+    def car_options(self) -> CarOptions:
+        """The nonlinear car's elements as declared now (``vehicle.<option>``; raises on a bad combination)."""
+        from ..core.nonlinear import car_options_from_mapping
+
+        return car_options_from_mapping(self.snapshot("vehicle."))
 
     def design(self) -> Design:
         """The design parameters as declared now."""

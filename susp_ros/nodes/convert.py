@@ -8,16 +8,21 @@ from typing import Any
 
 import numpy as np
 from builtin_interfaces.msg import Time
+from susp_interfaces.msg import CarOptions as CarOptionsMsg
+from susp_interfaces.msg import Curve as CurveMsg
 from susp_interfaces.msg import Design as DesignMsg
 from susp_interfaces.msg import EpisodeResult, VehicleState
 from susp_interfaces.msg import Vehicle as VehicleMsg
 
+from ..core.evaluate import CONTACT_RESULT_KEYS
 from ..core.metrics import CORNER_KEYS, G_COUNT, METRIC_KEYS
 from ..core.model import OUT
+from ..core.nonlinear import CarOptions, Curve
 from ..core.params import DESIGN_NAMES, Design, Vehicle, out_of_bounds
 
-__all__ = ["design_to_msg", "design_from_msg", "vehicle_to_msg", "vehicle_from_msg", "result_to_msg",
-           "result_from_msg", "stamp", "stamp_to_sec", "fill_state", "failed_result", "progress_to_msg"]
+__all__ = ["design_to_msg", "design_from_msg", "vehicle_to_msg", "vehicle_from_msg", "options_to_msg",
+           "options_from_msg", "result_to_msg", "result_from_msg", "stamp", "stamp_to_sec", "fill_state",
+           "failed_result", "progress_to_msg"]
 
 
 def stamp(t: float) -> Time:
@@ -47,6 +52,31 @@ def vehicle_from_msg(m: VehicleMsg) -> Vehicle:
     return Vehicle(**{f.name: float(getattr(m, f.name)) for f in dataclasses.fields(Vehicle)})
 
 
+def options_to_msg(o: CarOptions) -> CarOptionsMsg:
+    """The nonlinear car's elements as a message (a curve with its points: every node computes with exactly these)."""
+    m = CarOptionsMsg()
+    for f in dataclasses.fields(CarOptions):
+        v = getattr(o, f.name)
+        if f.name.endswith(("_curve_front", "_curve_rear")):
+            setattr(m, f.name, CurveMsg() if v is None else CurveMsg(source=v.source, x=list(v.x), y=list(v.y)))
+        else:
+            setattr(m, f.name, bool(v) if f.name == "tyre_liftoff" else float(v))
+    return m
+
+
+def options_from_msg(m: CarOptionsMsg) -> CarOptions:
+    """The elements of a reset request (raises ParameterError or ConfigError naming a bad value)."""
+    kw: dict[str, Any] = {}
+    for f in dataclasses.fields(CarOptions):
+        v = getattr(m, f.name)
+        if f.name.endswith(("_curve_front", "_curve_rear")):
+            kw[f.name] = Curve(tuple(float(a) for a in v.x), tuple(float(b) for b in v.y),
+                               source=v.source or "<points>") if len(v.x) else None
+        else:
+            kw[f.name] = bool(v) if f.name == "tyre_liftoff" else float(v)
+    return CarOptions(**kw)
+
+
 def result_to_msg(r: Mapping[str, Any], episode_id: int, t_end: float, duration: float, steps: int) -> EpisodeResult:
     """EpisodeResult from a result dict (``BatchResult.one`` keys)."""
     m = EpisodeResult()
@@ -67,6 +97,12 @@ def result_to_msg(r: Mapping[str, Any], episode_id: int, t_end: float, duration:
     m.g = [float(v) for v in r["g"]]
     m.objective = float(r["objective"])
     m.feasible = bool(r["feasible"])
+    if "validity" in r:  # a simulated episode's contact and validity
+        for k in CONTACT_RESULT_KEYS:
+            vals = [math.nan if v is None else float(v) for v in r[k]]
+            setattr(m, k, [int(v) for v in vals] if k == "liftoffs" else vals)
+        m.travel_beyond_stops = [float(v) for v in r["travel_beyond_stops"]]
+        m.validity = [str(line) for line in r["validity"]]
     return m
 
 
@@ -78,6 +114,10 @@ def result_from_msg(m: EpisodeResult) -> dict[str, Any]:
     r["g"] = [float(v) for v in m.g]
     r["objective"] = float(m.objective)
     r["feasible"] = bool(m.feasible)
+    for k in CONTACT_RESULT_KEYS:
+        r[k] = [None if math.isnan(float(v)) else float(v) for v in getattr(m, k)]
+    r["travel_beyond_stops"] = [float(v) for v in m.travel_beyond_stops]
+    r["validity"] = [str(line) for line in m.validity]
     r["design"] = {n: float(getattr(m.design, n)) for n in DESIGN_NAMES}
     r["out_of_bounds"] = out_of_bounds(np.array([r["design"][n] for n in DESIGN_NAMES]))[0]  # as BatchResult.one
     r["mode"] = m.mode
@@ -101,13 +141,16 @@ def failed_result(reason: str, mode: str, design: Design, episode_id: int, t_end
     m.steps = int(steps)
     m.design = design_to_msg(design)
     m.g = [math.nan] * G_COUNT
+    m.first_liftoff_t = [math.nan] * 4  # not simulated: no lift-off known
     m.objective = FAILED_OBJECTIVE
     m.feasible = False
     return m
 
 
-def fill_state(msg: VehicleState, y: np.ndarray, x: np.ndarray) -> VehicleState:
-    """Fill a VehicleState from the output vector ``y`` (model.OUTPUT_NAMES order) and state ``x``."""
+def fill_state(msg: VehicleState, y: np.ndarray, x: np.ndarray,
+               element_force: np.ndarray | None = None) -> VehicleState:
+    """Fill a VehicleState from the output vector ``y`` (model.OUTPUT_NAMES order), state ``x`` and the
+    suspension elements' forces (4,) (N; default zero: the linear car)."""
     g = y.__getitem__
     msg.seat_displacement = float(g(OUT["seat_disp"]))
     msg.seat_velocity = float(g(OUT["seat_vel"]))
@@ -131,6 +174,8 @@ def fill_state(msg: VehicleState, y: np.ndarray, x: np.ndarray) -> VehicleState:
     msg.road_elevation = y[o["road_1"]:o["road_4"] + 1].tolist()
     msg.actuator_force = y[o["force_1"]:o["force_4"] + 1].tolist()
     msg.x = x.tolist()
+    if element_force is not None:
+        msg.element_force = [float(v) for v in element_force]
     return msg
 
 

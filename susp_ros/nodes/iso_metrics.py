@@ -11,6 +11,12 @@ last sample of the episode (N = duration * plant rate, both from the plant's
 reset request), the complete ``/episode_result``.  The vehicle and the design
 come from the reset request (the plant owns them); this node's own parameters
 are only the penalty factor and its reporting settings.
+
+With an element of the nonlinear car on (the request's ``car``), the outputs are the corrected ones
+(:func:`~susp_ros.core.nonlinear.corrected_outputs`, with the ``element_force`` of each state), as the
+batch evaluator computes them; every episode's result has the per-wheel contact, the travel beyond
+the stops and the validity lines of :class:`~susp_ros.core.evaluate.EpisodeWatch`, computed from the
+states as they come.
 """
 from __future__ import annotations
 
@@ -19,16 +25,17 @@ import scipy.signal  # noqa: F401 - every episode filters (ISO 2631 sosfilt): lo
 from susp_interfaces.msg import EpisodeProgress, EpisodeResult, VehicleState
 from susp_interfaces.srv import ResetEpisode
 
-from ..core.evaluate import BatchResult
+from ..core.evaluate import BatchResult, EpisodeWatch
 from ..core.iso2631 import comfort_label
 from ..core.metrics import NEEDED_OUTPUTS, EpisodeAccumulator, Limits
 from ..core.model import outputs
+from ..core.nonlinear import corrected_outputs
 from ..core.plan import EpisodePlan
 from ..dds import flush, wait_matched
 from ..errors import SuspError
 from ..topics import TOPIC_PROGRESS, TOPIC_RESULT, TOPIC_STATE, reset_service_name
 from .base import SuspNode
-from .convert import design_from_msg, result_to_msg, stamp, vehicle_from_msg
+from .convert import design_from_msg, options_from_msg, result_to_msg, stamp, vehicle_from_msg
 from .lane import Lane
 from .params import ParamSpec, node_specs
 from .qos import result_qos, small_qos
@@ -60,20 +67,25 @@ class IsoMetricsNode(SuspNode):
         try:
             self._design = design_from_msg(req.design)
             plan = EpisodePlan.for_plant(vehicle_from_msg(req.vehicle), self._design, req.mode,
-                                         float(req.plant_rate), float(req.duration))
+                                         float(req.plant_rate), float(req.duration),
+                                         options=options_from_msg(req.car))
+            watch = EpisodeWatch(plan, track_contact=True)
         except SuspError as exc:
             resp.success, resp.message = False, str(exc)
             self._episode = None
             return resp
         self._model = plan.model
-        cx, dq, df = plan.output_rows(NEEDED_OUTPUTS)
-        self._cx, self._dq, self._df = cx[0], dq[0], df[0]
+        self._watch = watch
+        self._linear = plan.options.linear
+        self._cx, self._dq, self._df = plan.output_rows(NEEDED_OUTPUTS)
         self._fs = float(req.plant_rate)
         self._n_steps = int(round(float(req.duration) * self._fs))
         self._duration = float(req.duration)
         self._mode = req.mode
         self._limits = Limits(alpha=float(self.get_parameter("alpha").value))
         self._acc = EpisodeAccumulator(1, self._fs)
+        self._frows = np.array(self._acc.force_rows)
+        self._k0 = 0  # the first sample of the buffer
         self._block = int(self.get_parameter("block").value)
         self._progress_every = max(1, int(round(float(self.get_parameter("progress_period").value) * self._fs)))
         self._buf: list[np.ndarray] = []
@@ -95,7 +107,7 @@ class IsoMetricsNode(SuspNode):
             self.warn_throttled("gap", f"episode {self._episode}: expected state {self._next}, got {msg.step}")
             if msg.step < self._next:
                 return
-        row = np.concatenate([msg.x, msg.road_elevation, msg.actuator_force])
+        row = np.concatenate([msg.x, msg.road_elevation, msg.actuator_force, msg.element_force])
         if not np.all(np.isfinite(row)):
             self.warn_throttled("nan", f"state {msg.step} has a non-finite value; the episode will be infeasible")
         self._buf.append(row)
@@ -113,9 +125,15 @@ class IsoMetricsNode(SuspNode):
             return
         a = np.array(self._buf)
         self._buf = []
-        x, q, f = a[:, :16], a[:, 16:20], a[:, 20:24]
-        y = outputs(self._cx, self._dq, self._df, x.T, q.T, f.T)
-        self._acc.update(y[None])
+        X, q, F, Fc = a[:, :16].T[None], a[:, 16:20], a[:, 20:24].T[None], a[:, 24:28].T[None]
+        if self._linear:  # the linear car's output equation, as the batch evaluator's modal paths
+            y = outputs(self._cx[0], self._dq[0], self._df[0], X[0], q.T, F[0])[None]
+        else:  # with the suspension elements' forces, as the nonlinear car's stepper
+            y = corrected_outputs(self._cx, self._dq, self._df, self._frows, X, q.T, F, Fc)
+        self._acc.update(y)
+        with np.errstate(over="ignore", invalid="ignore"):
+            self._watch.stream(self._k0, X, q, F, Fc)
+        self._k0 += a.shape[0]
 
     def _publish_progress(self, msg: VehicleState) -> None:
         self._flush()
@@ -135,6 +153,8 @@ class IsoMetricsNode(SuspNode):
         self._flush()
         with np.errstate(over="ignore", invalid="ignore"):
             res = self._acc.result(self._model, self._limits)
+            self._watch.end()
+            res.update(self._watch.results(res, res["ok"]))
         ok = bool(res["ok"][0])
         br = BatchResult(designs=self._model.designs, mode=self._mode, metrics=res,
                          errors=[None if ok else "response diverged or is not finite"])

@@ -9,6 +9,7 @@ import time
 from typing import Any
 
 import scipy.linalg  # noqa: F401 - discretize() needs it at every reset: load it at start-up
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.clock import Clock, ClockType
 from rclpy.task import Future
@@ -18,9 +19,11 @@ from susp_interfaces.msg import ActuatorCommand, EpisodeResult, RoadInput, Vehic
 from susp_interfaces.srv import ResetEpisode
 
 from .. import episode, topics
+from ..core.nonlinear import OPTION_KEYS, car_options_from_mapping
 from ..dds import MatchWait, flush
+from ..errors import SuspError
 from .base import SuspNode
-from .convert import design_to_msg, failed_result, fill_state, stamp, vehicle_to_msg
+from .convert import design_to_msg, failed_result, fill_state, options_to_msg, stamp, vehicle_to_msg
 from .lane import Lane
 from .params import ParamSpec, node_specs
 from .qos import clock_qos, lockstep_qos, result_qos
@@ -35,6 +38,10 @@ class PlantNode(SuspNode):
 
     def __init__(self) -> None:
         super().__init__(NODE, SPECS)
+        try:  # the car's elements together (each value was checked by its row)
+            self.car_options()
+        except SuspError as exc:
+            raise SuspError(f"node {NODE}: {exc}") from None
         depth, p_rate = int(self.get_parameter("qos_depth").value), self.get_parameter("rate").value
         self.lane = Lane(self)
         self._lock = self.lane.lock  # held by every call of the machine (lane thread and executor)
@@ -64,6 +71,18 @@ class PlantNode(SuspNode):
         self.lane.start()
         self.get_logger().info(f"plant ready: action {topics.EPISODE_ACTION}, rate {p_rate} Hz")
 
+    def _on_set(self, params: list[Any]) -> SetParametersResult:
+        """Each value by its row; the car's elements together (a rate limit needs a bandwidth), as the next
+        episode will latch them."""
+        result = super()._on_set(params)
+        if result.successful and any(p.name in OPTION_KEYS for p in params):
+            flat = {**self.snapshot("vehicle."), **{p.name: p.value for p in params}}
+            try:
+                car_options_from_mapping(flat)
+            except SuspError as exc:
+                return SetParametersResult(successful=False, reason=str(exc))
+        return result
+
     def goal_callback(self, goal: RunEpisode.Goal) -> GoalResponse:
         why = ("an episode is running" if self._goal is not None else "the plant is stopping" if self._stopping
                else episode.goal_error(goal.duration))
@@ -90,13 +109,14 @@ class PlantNode(SuspNode):
         s = episode.EpisodeSettings.from_params(p, goal_handle.request.episode_id, goal_handle.request.duration,
                                                 tuple(self._reset_clients))
         try:
-            vehicle = self.vehicle()
-            plant = episode.build_plant(vehicle, design, s.rate, s.mode, s.duration)
+            vehicle, options = self.vehicle(), self.car_options()
+            plant = episode.build_plant(vehicle, design, s.rate, s.mode, s.duration, options)
         except Exception as exc:  # noqa: BLE001 - bad parameters end this episode only
             out: Any = episode.Fail(f"model could not be built: {exc}", 0, 0.0)
         else:
             self._req = ResetEpisode.Request(episode_id=s.episode_id, duration=s.duration, plant_rate=s.rate,
-                                             mode=s.mode, design=design_to_msg(design), vehicle=vehicle_to_msg(vehicle))
+                                             mode=s.mode, design=design_to_msg(design), vehicle=vehicle_to_msg(vehicle),
+                                             car=options_to_msg(options))
             ep = episode.LockstepEpisode(plant, s)
             with self._lock:  # the episode exists (and buffers its inputs) before the other nodes reset
                 self._ep, self._id, self._outcome, self._wake = ep, s.episode_id, None, Future()
@@ -118,7 +138,7 @@ class PlantNode(SuspNode):
             if isinstance(a, episode.PublishState):
                 msg = VehicleState(episode_id=self._id, step=a.step)
                 msg.header.stamp, msg.header.frame_id = stamp(a.t), "base_link"
-                self._pub_state.publish(fill_state(msg, a.y, a.x))
+                self._pub_state.publish(fill_state(msg, a.y, a.x, a.element_force))
             elif isinstance(a, episode.PublishClock):
                 self._pub_clock.publish(ClockMsg(clock=stamp(a.t)))
             elif isinstance(a, episode.PublishFeedback):

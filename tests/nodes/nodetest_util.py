@@ -23,6 +23,21 @@ def compare_live_batch(live: dict, batch: dict, rtol: float = 1e-9) -> None:
         np.testing.assert_allclose(live[k], batch[k], rtol=rtol, atol=1e-12, err_msg=k)
 
 
+def compare_episode_keys(live: dict, batch: dict, rtol: float = 1e-9) -> None:
+    """The per-wheel contact, the travel beyond the stops and the validity lines (EpisodeResult's) equal the batch
+    evaluator's: numbers to ``rtol`` (None, a lift-off that never happened, on both sides), the lines exactly."""
+    from susp_ros.core.evaluate import EPISODE_KEYS
+
+    for k in EPISODE_KEYS:
+        if k == "validity":
+            assert live[k] == batch[k], (live[k], batch[k])
+            continue
+        assert [v is None for v in live[k]] == [v is None for v in batch[k]], (k, live[k], batch[k])
+        got = [0.0 if v is None else v for v in live[k]]
+        want = [0.0 if v is None else v for v in batch[k]]
+        np.testing.assert_allclose(got, want, rtol=rtol, atol=1e-12, err_msg=k)
+
+
 def batch_and_graph_trials(optimize: Any, tmp_path: Path, **kw: Any) -> tuple[Any, Any, list, list]:
     """The same GA run (3 generations, 8 evaluations, active) through both back-ends: results and trial logs."""
     from susp_ros.optim import read_trial_log

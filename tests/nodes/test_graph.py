@@ -11,6 +11,7 @@ import threading
 from itertools import pairwise
 
 import pytest
+from nodetest_util import compare_episode_keys
 from waiting import poll_until
 
 from susp_ros.core.evaluate import EPISODE_KEYS, EpisodeConfig, evaluate_one
@@ -18,9 +19,10 @@ from susp_ros.core.params import PAPER_DESIGNS
 
 
 def _compare(live: dict, batch: dict, rtol: float = 1e-9) -> None:
-    # the per-wheel contact and validity keys (issue 19) are the batch evaluator's only: EpisodeResult does
-    # not carry them yet, so a graph result lacks exactly those
-    assert set(batch) - set(live) <= {"controller", *EPISODE_KEYS}, set(batch) - set(live)
+    # every key of the batch evaluator's result but the law (which the plant does not know), the per-wheel
+    # contact and validity keys (issue 19) included
+    assert set(batch) - set(live) <= {"controller"}, set(batch) - set(live)
+    compare_episode_keys(live, batch, rtol)
     for k, v in batch.items():
         if k in ("design", "mode", "error", "controller", *EPISODE_KEYS):
             continue

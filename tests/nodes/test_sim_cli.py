@@ -42,10 +42,38 @@ def test_sim_json_has_the_eval_keys_and_values():
     out2, err2 = ev.communicate(timeout=120)
     assert ev.returncode == 0, err2
     a, b = json.loads(out), json.loads(out2)
-    # every key but the per-wheel contact and validity ones (issue 19), which the graph does not report yet
-    assert set(b) - set(a) <= set(EPISODE_KEYS), set(b) - set(a)
+    # every key, the per-wheel contact and validity ones (issue 19) too
+    assert set(b) <= set(a), set(b) - set(a)
+    assert set(EPISODE_KEYS) <= set(a)
+    assert a["validity"] == b["validity"]
     assert a["mode"] == "active"
     assert abs(a["seat_wrms"] - b["seat_wrms"]) <= 1e-9 * b["seat_wrms"]
+
+
+def test_sim_gives_the_car_options_to_the_plant_and_refuses_a_bad_one_before_starting():
+    """``--car-option`` (the one table's flags, as ``susp eval`` has them) become the plant's ``vehicle.*``
+    parameters (curve files by their absolute path, numbers as doubles); a bad combination fails in one line
+    before any process starts.  (The graph stepping them: tests/nodes/test_graph_car.py.)"""
+    from susp_ros.cli import build_parser
+    from susp_ros.commands.sim_cmd import _car_params
+
+    root = Path(__file__).resolve().parents[2]
+    cwd = os.getcwd()
+    os.chdir(root)
+    try:
+        args = build_parser().parse_args(["sim", "--car-option", "tyre_liftoff=true", "--car-option",
+                                          "bump_stop_k_front=50000", "--car-option",
+                                          "damper_curve_rear=config/damper_asymmetric.csv"])
+        got = _car_params(args)
+    finally:
+        os.chdir(cwd)
+    assert got == {"vehicle.tyre_liftoff": True, "vehicle.bump_stop_k_front": 50000.0,
+                   "vehicle.damper_curve_rear": str(root / "config" / "damper_asymmetric.csv")}
+    assert isinstance(got["vehicle.bump_stop_k_front"], float)
+    bad = _susp("sim", "--duration", "1", "--car-option", "actuator_rate_limit=1e5")
+    _, err = bad.communicate(timeout=60)
+    assert bad.returncode != 0 and "needs vehicle.actuator_bandwidth_hz" in err, err
+    assert "graph up" not in err and "Traceback" not in err, err
 
 
 def test_ctrl_c_stops_every_process(tmp_path):

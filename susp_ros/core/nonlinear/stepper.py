@@ -267,6 +267,7 @@ class CarStepper:
         self._F = np.empty((P, 4, 1))
         self._Fc = np.empty((P, 4, 1))
         self._fc = np.zeros((P, 4))
+        self._fc_k = -1  # the sample whose element forces _fc holds
         self._T = _transposed(car)
         self._K = np.zeros((P, 4, 16))
         self._semi = np.zeros((P, 3))
@@ -304,12 +305,12 @@ class CarStepper:
     def element_forces(self) -> np.ndarray:
         """(P, 4) the suspension elements' correction forces at the current sample (N; zero where linear)."""
         o = self.car
-        if not o.susp_on:
-            self._fc[:] = 0.0
+        if not o.susp_on or self._fc_k == self.k:  # none, or already computed at this sample
             return self._fc
         from .kernel import element_forces
 
         element_forces(self.z, o.Cs, o.Cv, *o.damper, *o.spring, o.cscale, o.kscale, o.stops, self._fc)
+        self._fc_k = self.k
         return self._fc
 
 

@@ -1,6 +1,11 @@
 """``plant`` node: integrates the 8-DOF full car, owns the simulation clock, serves ``/run_episode``: an adapter
 (a ros2_control controller's ``update()``) around :class:`susp_ros.episode.LockstepEpisode`, the protocol: messages,
 replies and ticks become its events, its actions publishes and results; every accepted goal gets one, also on SIGINT.
+
+With an element of the nonlinear car on (its ``vehicle.<option>`` parameters: lift-off, stops, curves, the actuator's
+lag and rate limit, checked together when set and latched at the next episode) it steps the core's compiled nonlinear
+car one plant step at a time, publishes the elements' forces with each state and sends the elements to the other nodes
+in the reset request's ``car``.
 """
 from __future__ import annotations
 

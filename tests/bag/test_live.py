@@ -22,6 +22,7 @@ from bagtest_util import recorder, susp
 from susp_ros.bag import BagReader
 from susp_ros.bag.analysis import bag_metrics
 from susp_ros.bag.process import wait_for_bag
+from susp_ros.core.evaluate import EPISODE_KEYS
 
 EPISODE = 31
 
@@ -30,7 +31,9 @@ def _compare(live: Any, bag: Any, path: str = "") -> list[str]:
     bad: list[str] = []
     if isinstance(live, dict):
         for k, v in live.items():
-            if k in ("episode_id", "wall_time_s", "design_name"):
+            # the contact and validity keys (issue 19) come from iso_metrics' watch of the episode, which knows the
+            # car's elements; the metrics recomputed from recorded states have none (as metrics_from_states)
+            if k in ("episode_id", "wall_time_s", "design_name", *EPISODE_KEYS):
                 continue
             if k not in bag:
                 bad.append(f"{path}.{k} missing")

@@ -20,8 +20,16 @@ from scipy.optimize import brentq
 from susp_ros.core.control import make_law
 from susp_ros.core.discretize import discretize_model
 from susp_ros.core.metrics import NEEDED_OUTPUTS, EpisodeAccumulator
-from susp_ros.core.model import OUTPUT_NAMES, build_model
-from susp_ros.core.nonlinear import CarOptions, Curve, NonlinearCar, load_curve, nonlinear_metrics, nonlinear_response
+from susp_ros.core.model import OUTPUT_NAMES, build_model, output_matrices
+from susp_ros.core.nonlinear import (
+    CarOptions,
+    Curve,
+    NonlinearCar,
+    corrected_outputs,
+    load_curve,
+    nonlinear_metrics,
+    nonlinear_response,
+)
 from susp_ros.core.params import PAPER_DESIGNS, Design, Vehicle
 from susp_ros.core.simulate import Controller, stepper_response
 from susp_ros.errors import ConfigError, ParameterError
@@ -170,6 +178,35 @@ CASES = {
 METRICS = ("seat_wrms", "body_wrms", "seat_mtvv", "seat_vdv", "body_vdv", "seat_acc_max", "body_acc_max",
            "seat_jerk_max", "body_jerk_max", "pitch_max_rad", "roll_max_rad", "travel_max", "tyre_defl_max",
            "wheel_disp_max", "actuator_force_max", "actuator_force_rms", "actuator_power_mean", "actuator_power_max")
+
+
+@pytest.mark.parametrize("mode", ["passive", "active"])
+def test_the_compiled_metrics_are_the_episode_accumulators_on_the_same_blocks(mode):
+    """nonlinear_metrics' compiled statistics against EpisodeAccumulator (the reference) fed corrected_outputs
+    of the very same blocks: every metric within 1e-12 relative (the sums' order differs), with every element
+    on and a block size that does not divide the episode."""
+    v = Vehicle()
+    opts = CarOptions(tyre_liftoff=True, damper_curve_front=DAMPER, spring_curve_rear=SPRING, **STOPS,
+                      **({"actuator_bandwidth_hz": 8.0, "actuator_rate_limit": 2e4} if mode == "active" else {}))
+    m = build_model(v, [GA_P, GA_A])
+    q = bump_road(1.3, height=0.10)
+    law = make_law("skyhook", v, 2, {"c_sky": 5000.0}) if mode == "active" else None
+    kw = {"every": 2, "limit": 500.0} if mode == "active" else {}
+    Cx, Dq, Df = (a[:, list(NEEDED_OUTPUTS)] for a in output_matrices(m))
+    ref_acc = EpisodeAccumulator(2, 1.0 / DT)
+    rows = np.array(ref_acc.force_rows)
+    nonlinear_response(NonlinearCar(m, opts, DT), q, lambda k0, X, F, Fc: ref_acc.update(
+        corrected_outputs(Cx, Dq, Df, rows, X, q[k0:k0 + X.shape[2]].T, F, Fc)), law, block=300, **kw)
+    ref = ref_acc.result(m)
+    acc, contact = nonlinear_metrics(NonlinearCar(m, opts, DT), q, law, block=300, **kw)
+    got = acc.result(m)
+    assert contact.liftoffs.max() > 0 and (mode == "passive" or ref["actuator_force_max"].min() > 100.0)
+    for k, a in ref.items():
+        a = np.asarray(a)
+        if a.dtype.kind == "f":
+            np.testing.assert_allclose(got[k], a, rtol=1e-12, atol=0.0, err_msg=k)
+        else:
+            np.testing.assert_array_equal(got[k], a, err_msg=k)
 
 
 def _oracle_metrics(car, design, q, P, V, F, A):

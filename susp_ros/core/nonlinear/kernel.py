@@ -21,20 +21,25 @@ from collections.abc import Callable
 import numba
 import numpy as np
 
+from ..iso2631.compiled import iso_step, sos_step, tuple_setitem
 from ..jit import njit_variant
 
-__all__ = ["kernel"]
+__all__ = ["kernel", "accumulator"]
 
 _KERNELS: dict[bool, Callable[..., None]] = {}
+_ACCUMULATORS: dict[bool, Callable[..., None]] = {}
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
-def _curve(x, brk, sl, ic, nseg):  # pragma: no cover - compiled
-    """Piecewise linear curve: segment j = number of interior breakpoints <= x; ``sl[j] * x + ic[j]``."""
+def _curve(x, brk, sl, ic, nseg, i):  # pragma: no cover - compiled
+    """Piecewise linear curve of corner i: segment j = number of interior breakpoints <= x; ``sl[i, j] x + ic[i, j]``.
+
+    The curves' arrays are indexed whole (no row views: a view per call costs a reference count).
+    """
     j = 0
-    while j < nseg - 1 and x >= brk[j]:
+    while j < nseg - 1 and x >= brk[i, j]:
         j += 1
-    return sl[j] * x + ic[j]
+    return sl[i, j] * x + ic[i, j]
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
@@ -43,17 +48,26 @@ def _corrections(z, qa, qd, u, p, susp_on, tyre_on, rate_on, Cs, Cv, iw, ivw, wg
     """The corrections N (suspension forces 4, tyre forces 4, actuator rates 4; those on) into ``out``."""
     col = 0
     if susp_on:
+        s0 = s1 = s2 = s3 = 0.0
+        v0 = v1 = v2 = v3 = 0.0
+        for j in range(16):  # the four corners' sums side by side (Cs, Cv transposed), each in the row's order
+            zj = z[j]
+            s0 += Cs[j, 0] * zj
+            s1 += Cs[j, 1] * zj
+            s2 += Cs[j, 2] * zj
+            s3 += Cs[j, 3] * zj
+            v0 += Cv[j, 0] * zj
+            v1 += Cv[j, 1] * zj
+            v2 += Cv[j, 2] * zj
+            v3 += Cv[j, 3] * zj
         for i in range(4):
-            s = 0.0
-            v = 0.0
-            for j in range(16):
-                s += Cs[i, j] * z[j]
-                v += Cv[i, j] * z[j]
+            s = s0 if i == 0 else (s1 if i == 1 else (s2 if i == 2 else s3))
+            v = v0 if i == 0 else (v1 if i == 1 else (v2 if i == 2 else v3))
             f = 0.0
             if dmp_n[i] > 0:  # -c (h(v) - v)
-                f -= cscale[p, i] * (_curve(v, dmp_b[i], dmp_s[i], dmp_i[i], dmp_n[i]) - v)
+                f -= cscale[p, i] * (_curve(v, dmp_b, dmp_s, dmp_i, dmp_n[i], i) - v)
             if spr_n[i] > 0:  # -k (g(s) - s)
-                f -= kscale[p, i] * (_curve(s, spr_b[i], spr_s[i], spr_i[i], spr_n[i]) - s)
+                f -= kscale[p, i] * (_curve(s, spr_b, spr_s, spr_i, spr_n[i], i) - s)
             d = -s - stops[i, 0]  # bump: pushes the body up
             if d > 0.0:
                 f += stops[i, 1] * d + stops[i, 2] * d * d * d
@@ -83,7 +97,7 @@ def _block(  # noqa: C901 - the compiled loop nest, kept whole for numba
     """Samples ``k0 .. k0 + nb - 1`` of every design; state carried in ``z_all``, ``u_all``, ``gprev``, ``stat``.
 
     Every matrix is given transposed, (P, inputs, n): ``Phi[p].T``, ``Bq0[p].T`` ... ``Bn1[p].T``,
-    ``BnS[p].T`` (with ``BnS = Bn0 + Bn1``).
+    ``BnS[p].T`` (with ``BnS = Bn0 + Bn1``), and so are the travel and travel-rate rows ``Cs``, ``Cv`` (16, 4).
 
     Writes per sample k: the car's state ``X[p, :, j]``, the actuator force ``F[p, :, j]`` (delivered;
     for the ideal actuator the force held over the step ending at k, as the linear stepper reports it)
@@ -206,6 +220,92 @@ def _block(  # noqa: C901 - the compiled loop nest, kept whole for numba
                     Fc[p, i, j] = 0.0
         z_all[p] = z
         u_all[p] = u
+
+
+def _accumulate(  # noqa: C901 - the compiled loop nest, kept whole for numba
+        M, cols, ncol, X, q, F, Fc, k0, nb, fs, nt, acc_i, jerk_i, force_i, rate_i, sos, zf0, st0, jl0,
+        zf, st, jl, ring, pos, ymax, fin, fst):  # pragma: no cover - compiled
+    """Every statistic of :class:`~susp_ros.core.metrics.EpisodeAccumulator` for samples ``k0 .. k0 + nb - 1``.
+
+    Per design (``prange``) and sample: the output rows ``y = M[p] w`` with ``w = [x (16), Q (4), F (4),
+    Fc (4)]`` (the output equation with the elements' forces, :func:`.stepper.corrected_outputs`;
+    the products over the columns ``cols[r, :ncol[r]]`` where some design's ``M`` is not zero), their max |y|,
+    and for the seat and body accelerations (rows ``acc_i``) the jerk, the Wk filter and the ISO 2631-1
+    sums (:mod:`susp_ros.core.iso2631.compiled`, as the fused linear kernel), and per corner sum F^2,
+    sum |F v|, max |F v| (``force_i``, ``rate_i``).  The carried state: filter ``zf`` (P, 4 n_sections),
+    sums ``st`` (P, 10), jerk ``jl`` (P, 4), MTVV ring ``ring`` (P, 2, nt) and ``pos`` (P,) (tuples
+    ``zf0``, ``st0``, ``jl0`` give their sizes), ``ymax`` (P, r), ``fin`` (P,) and ``fst`` (P, 12).  A
+    design whose outputs are not finite feeds zeros to its filter from then on (its result is discarded).
+    """
+    P = X.shape[0]
+    r = M.shape[1]
+    for p in numba.prange(P):
+        Mp = M[p]
+        y = np.empty(r)
+        w = np.empty(28)
+        z = zf0
+        for i in range(len(zf0)):
+            z = tuple_setitem(z, i, zf[p, i])
+        sv = st0
+        for i in range(len(st0)):
+            sv = tuple_setitem(sv, i, st[p, i])
+        jv = jl0
+        for i in range(len(jl0)):
+            jv = tuple_setitem(jv, i, jl[p, i])
+        ok = fin[p]
+        ps = pos[p]
+        rg = ring[p]
+        mx = ymax[p]
+        fs_ = fst[p]
+        for j in range(nb):
+            for i in range(16):
+                w[i] = X[p, i, j]
+            for i in range(4):
+                w[16 + i] = q[k0 + j, i]
+                w[20 + i] = F[p, i, j]
+                w[24 + i] = Fc[p, i, j]
+            for i in range(r):
+                t = 0.0
+                for c in range(ncol[i]):
+                    m = cols[i, c]
+                    t += Mp[i, m] * w[m]
+                y[i] = t
+                a = abs(t)
+                if not a < np.inf:
+                    ok = False
+                mx[i] = max(mx[i], a)
+            for c in range(4):
+                f = y[force_i[c]]
+                pw = abs(f * y[rate_i[c]])
+                fs_[c] += f * f
+                fs_[4 + c] += pw
+                fs_[8 + c] = max(fs_[8 + c], pw)
+            av = (y[acc_i[0]], y[acc_i[1]]) if ok else (0.0, 0.0)
+            if k0 + j == 0:
+                jv = (0.0, av[0], 0.0, av[1])  # j[0] = 0
+            wv, z = sos_step(sos, z, av)
+            jv, sv = iso_step(av, wv, jv, sv, rg, ps)
+            ps += 1
+            if ps == nt:
+                ps = 0
+        for s in range(2):
+            mx[jerk_i[s]] = max(mx[jerk_i[s]], jv[2 * s] * fs)
+        for i in range(len(zf0)):
+            zf[p, i] = z[i]
+        for i in range(len(st0)):
+            st[p, i] = sv[i]
+        for i in range(len(jl0)):
+            jl[p, i] = jv[i]
+        fin[p] = ok
+        pos[p] = ps
+
+
+def accumulator(parallel: bool) -> Callable[..., None]:
+    """The compiled metrics of a block (``cache=True``), threaded over designs or not."""
+    if parallel not in _ACCUMULATORS:
+        _ACCUMULATORS[parallel] = njit_variant(_accumulate, "_accumulate_parallel" if parallel else
+                                               "_accumulate_serial", parallel)
+    return _ACCUMULATORS[parallel]
 
 
 def kernel(parallel: bool) -> Callable[..., None]:

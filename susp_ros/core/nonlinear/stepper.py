@@ -6,8 +6,9 @@ the elements need: the correction inputs (suspension forces enter through the ac
 forces on the wheels, actuator rates on the actuator's states) and their discretisation, the static
 wheel loads (:func:`~susp_ros.core.metrics.static_wheel_loads`) and the curves per corner.
 :func:`nonlinear_response` runs an episode and hands blocks of states and forces to a callback;
-:func:`nonlinear_metrics` feeds them to :class:`~susp_ros.core.metrics.EpisodeAccumulator` (the one
-implementation of the episode metrics) and returns it with the per-wheel contact statistics.
+:func:`nonlinear_metrics` accumulates every episode metric of them in compiled form (the statistics of
+:class:`~susp_ros.core.metrics.EpisodeAccumulator`, the reference) and returns the accumulator with the
+per-wheel contact statistics.
 """
 from __future__ import annotations
 
@@ -210,9 +211,10 @@ def nonlinear_response(car: NonlinearCar, q: np.ndarray, on_block: Callable[[int
     lim = np.inf if limit is None else float(limit)
     o = car
     T = [np.ascontiguousarray(a.transpose(0, 2, 1)) for a in (o.Phi, o.Bq0, o.Bq1, o.Gd, o.Bn1, o.BnS)]
+    CsT, CvT = np.ascontiguousarray(o.Cs.T), np.ascontiguousarray(o.Cv.T)
     for k0 in range(0, n1, b):
         nb = min(b, n1 - k0)
-        run(*T, o.susp_on, o.tyre_on, o.rate_on, o.Cs, o.Cv, o.iw,
+        run(*T, o.susp_on, o.tyre_on, o.rate_on, CsT, CvT, o.iw,
             o.ivw, o.wgap, float(o.model.vehicle.kt), float(o.model.vehicle.ct), *o.damper, *o.spring, o.cscale,
             o.kscale, o.stops, float(o.tau), float(o.rlim), o.nfa, kind, K, semi, Vb, Vw, cmd, int(every), lim, q, qd,
             o.substeps, o.dt, k0, nb, z, u, gprev, stat, X, F, Fc)
@@ -245,21 +247,49 @@ def nonlinear_metrics(car: NonlinearCar, q: np.ndarray, law: ControlLaw | np.nda
                       ) -> tuple[EpisodeAccumulator, Contact]:
     """The episode's :class:`EpisodeAccumulator` (its ``result(car.model)`` gives every metric) and contact.
 
-    ``watch(k0, X, F, Fc)``, if given, also sees every block (as ``on_block`` of :func:`nonlinear_response`).
+    The statistics are those of :meth:`EpisodeAccumulator.update` fed the output rows of
+    :func:`corrected_outputs` (to rounding: a test compares them), computed block by block in the
+    compiled accumulator of :mod:`.kernel` (threaded over designs as the stepper is) and handed to the
+    accumulator with :meth:`~EpisodeAccumulator.set_totals`, as the fused linear kernel does; only
+    ``result`` may follow.  ``watch(k0, X, F, Fc)``, if given, also sees every block (as ``on_block`` of
+    :func:`nonlinear_response`).
     """
+    from .kernel import accumulator
+
     fs = 1.0 / car.dt if fs is None else fs
     Cx, Dq, Df = output_matrices(car.model)
     rows = list(NEEDED_OUTPUTS)
     Cx, Dq, Df = Cx[:, rows], Dq[:, rows], Df[:, rows]
-    acc = EpisodeAccumulator(car.size, fs)
-    frows = np.array(acc.force_rows)
+    P = car.size
+    acc = EpisodeAccumulator(P, fs)
+    Dc = Df.copy()
+    Dc[:, acc.force_rows] = 0.0  # the elements' forces act where the actuator's do, but are not its force
+    M = np.ascontiguousarray(np.concatenate([np.broadcast_to(a, (P,) + a.shape[-2:]) for a in (Cx, Dq, Df, Dc)],
+                                            axis=2), dtype=float)
+    nz = np.any(M != 0.0, axis=0)
+    ncol = nz.sum(axis=1).astype(np.int64)
+    cols = np.zeros((M.shape[1], max(int(ncol.max()), 1)), dtype=np.int64)
+    for i in range(M.shape[1]):
+        cols[i, :ncol[i]] = np.nonzero(nz[i])[0]
+    sos = tuple(np.asarray(acc.filter_sos, dtype=float).ravel().tolist())
+    zf0, st0, jl0 = (0.0,) * (4 * (len(sos) // 6)), (0.0,) * 10, (0.0,) * 4
+    nt = int(acc.window)
+    zf, st, jl = np.zeros((P, len(zf0))), np.zeros((P, 10)), np.zeros((P, 4))
+    ring, pos = np.zeros((P, 2, nt)), np.zeros(P, dtype=np.int64)
+    ymax, fin, fst = np.zeros((P, M.shape[1])), np.ones(P, dtype=np.bool_), np.zeros((P, 12))
+    run = accumulator(bool(parallel))
+    ix = [np.array(v, dtype=np.int64) for v in (acc.acc_rows, acc.jerk_rows, acc.force_rows, acc.rate_rows)]
+    qc = np.ascontiguousarray(q, dtype=float)
 
     def take(k0: int, X: np.ndarray, F: np.ndarray, Fc: np.ndarray) -> None:
-        acc.update(corrected_outputs(Cx, Dq, Df, frows, X, q[k0:k0 + X.shape[2]].T, F, Fc))
+        run(M, cols, ncol, X, qc, F, Fc, k0, X.shape[2], float(fs), nt, *ix, sos, zf0, st0, jl0, zf, st, jl, ring,
+            pos, ymax, fin, fst)
         if watch is not None:
             watch(k0, X, F, Fc)
 
     with np.errstate(over="ignore", invalid="ignore"):
         contact = nonlinear_response(car, q, take, law, every=every, limit=limit, block=block, parallel=parallel,
                                      command=command)
+    stats = np.concatenate([st[:, [5 * s + k for s in range(2)]] for k in range(4)], axis=1)
+    acc.set_totals(ymax, stats, fin, samples=qc.shape[0], force=fst)
     return acc, contact

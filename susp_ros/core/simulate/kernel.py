@@ -9,72 +9,16 @@ Importing this module imports numba; nothing else in the package does.
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Any, cast
 
 import numba
 import numpy as np
-from numba.cpython.unsafe.tuple import tuple_setitem as _tuple_setitem
 
+from ..iso2631.compiled import iso_step, sos_step
 from ..jit import njit_variant
 
 __all__ = ["kernel"]
 
-#: numba's intrinsic (the same object, which the jitted code resolves): its stub's signature includes the
-#: typing context, so mypy would reject the calls ``tuple_setitem(tup, idx, val)`` the kernel makes
-tuple_setitem = cast(Callable[..., Any], _tuple_setitem)
-
 _KERNELS: dict[bool, Callable[..., None]] = {}
-
-
-@numba.njit(cache=True, nogil=True)
-def sos_step(sos, z, x):  # pragma: no cover - compiled
-    """One sample of each signal of ``x`` (a tuple) through the same cascade of second-order sections.
-
-    ``sos`` is the (n, 6) array of sections flattened to a tuple, ``z`` the filter
-    states as a tuple (2 per section: every section of signal 0, then of signal 1, ...);
-    returns the outputs and the new states.  scipy's ``sosfilt`` recurrence and order of
-    operations (direct form II transposed, ``a0`` = 1), so the numbers are those of
-    :class:`~susp_ros.core.iso2631.WeightingFilter` bit for bit.
-
-    Tuples, not arrays: their sizes are compile-time constants, so the loops unroll and
-    the states stay in registers (as fast as the cascade written out by hand; states in
-    an array cost 20-40 % of the kernel's time).
-    """
-    n = len(sos) // 6
-    for k in range(n):
-        b0, b1, b2, a1, a2 = sos[6 * k], sos[6 * k + 1], sos[6 * k + 2], sos[6 * k + 4], sos[6 * k + 5]
-        for c in range(len(x)):
-            i = 2 * (c * n + k)
-            xc = x[c]
-            y = b0 * xc + z[i]
-            z = tuple_setitem(z, i, b1 * xc - a1 * y + z[i + 1])
-            z = tuple_setitem(z, i + 1, b2 * xc - a2 * y)
-            x = tuple_setitem(x, c, y)
-    return x, z
-
-
-@numba.njit(cache=True, nogil=True)
-def iso_step(a, w, jl, st, ring, pos):  # pragma: no cover - compiled
-    """One sample of the jerk and ISO 2631-1 sums of each signal (tuples, as :func:`sos_step`).
-
-    ``a`` the raw signals, ``w`` their Wk-weighted values; ``jl`` = (max |a[k] - a[k-1]|,
-    the last a) per signal; ``st`` = (sum of squares, of fourth powers, peak, largest
-    window sum, cumulative sum S) per signal of the weighted values, ``ring[c]`` the last
-    ``nt`` values of S of signal c, the oldest at ``pos``.  Returns the new ``jl``, ``st``.
-    """
-    for c in range(len(a)):
-        jl = tuple_setitem(jl, 2 * c, max(jl[2 * c], abs(a[c] - jl[2 * c + 1])))
-        jl = tuple_setitem(jl, 2 * c + 1, a[c])
-        x2 = w[c] * w[c]
-        i = 5 * c
-        S = st[i + 4] + x2
-        st = tuple_setitem(st, i, st[i] + x2)
-        st = tuple_setitem(st, i + 1, st[i + 1] + x2 * x2)
-        st = tuple_setitem(st, i + 2, max(st[i + 2], abs(w[c])))
-        st = tuple_setitem(st, i + 3, max(st[i + 3], S - ring[c, pos]))
-        st = tuple_setitem(st, i + 4, S)
-        ring[c, pos] = S
-    return jl, st
 
 
 def _episode(  # noqa: C901 - the compiled kernel: one loop nest per design, kept whole for numba (states in registers)

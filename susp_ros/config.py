@@ -144,10 +144,13 @@ def episode_config_from_flat(flat: dict[str, Any], **kw: Any) -> EpisodeConfig:
     road = road_from_flat(flat, vehicle.a, vehicle.b) if any(k.startswith("road.") for k in flat) else None
     r = flat.get("lqr.r", 1.0)  # validated by EpisodeConfig (core.rules, the nodes' words)
     groups = lqr_groups(flat)
-    other = sorted(k[4:] for k in flat if k.startswith("lqr.") and k != "lqr.r" and not k.startswith("lqr.log_weight."))
+    other = sorted(k[4:] for k in flat if k.startswith("lqr.") and k not in ("lqr.r", "lqr.actuator_model")
+                   and not k.startswith("lqr.log_weight."))
     if other:
-        raise ConfigError(f"unknown parameter 'lqr.{other[0]}'; valid: lqr.r, "
+        raise ConfigError(f"unknown parameter 'lqr.{other[0]}'; valid: lqr.r, lqr.actuator_model, "
                           + ", ".join("lqr.log_weight." + g for g in WEIGHT_GROUPS))
+    if "lqr.actuator_model" in flat:
+        kw.setdefault("lqr_actuator_model", flat["lqr.actuator_model"])
     return EpisodeConfig(vehicle=vehicle, road=road, lqr_log_weights=tuple(log_weights(groups)), lqr_r=r, **kw)
 
 

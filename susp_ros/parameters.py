@@ -207,7 +207,7 @@ def _road_rows() -> list[ParamSpec]:
 def _car_rows() -> list[ParamSpec]:
     """``vehicle.*`` (plant, evaluator), ``design.*`` (plant), ``lqr.*`` (controller, evaluator), the laws."""
     from .core.control import LAW_PARAMS, LAWS
-    from .core.lqr import DEFAULT_LOG_WEIGHTS, WEIGHT_GROUPS
+    from .core.lqr import ACTUATOR_MODELS, DEFAULT_LOG_WEIGHTS, WEIGHT_GROUPS
     from .core.params import DESIGN_BOUNDS, DESIGN_NAMES, PAPER_DESIGNS, Design, Vehicle
 
     car = ("plant", "evaluator", "car_view")
@@ -227,6 +227,9 @@ def _car_rows() -> list[ParamSpec]:
                        LOG_WEIGHT_RULE.lo, LOG_WEIGHT_RULE.hi, nodes=lqr_nodes)
              for g in WEIGHT_GROUPS]
     rows.append(_core("lqr.r", 1.0, "LQR control weight R = r I on forces in N [1/N^2]", nodes=lqr_nodes))
+    rows.append(ParamSpec("lqr.actuator_model", "ideal", "what the LQR is designed on: the ideal actuator, or the "
+                          "plant with the actuator's lag (vehicle.actuator_bandwidth_hz > 0; the gain then also "
+                          "feeds back the delivered forces) [-]", choices=ACTUATOR_MODELS, nodes=("evaluator",)))
     rows.append(ParamSpec("law", "lqr", "control law of active episodes", choices=LAWS, nodes=("controller",),
                           flag="--controller", commands=(*_BATCH, "sim"), cli_default=None,
                           flag_help="control law of the active episode (implies --mode active; default lqr)"))

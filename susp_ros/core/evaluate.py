@@ -26,7 +26,7 @@ from .metrics import (
     EpisodeAccumulator,
 )
 from .model import outputs
-from .nonlinear import corrected_outputs, nonlinear_metrics, nonlinear_response
+from .nonlinear import corrected_outputs, nonlinear_metrics, nonlinear_response, recorded_contact
 from .params import DESIGN_BOUNDS, DESIGN_NAMES, Design, design_matrix, design_reasons, out_of_bounds
 from .plan import MODES, WHEELS, EpisodeConfig, EpisodePlan
 from .road import sample_road
@@ -519,10 +519,13 @@ def metrics_from_states(design: Design, cfg: EpisodeConfig, x: np.ndarray, q: np
     Returns
     -------
     dict with the ``susp eval --json`` keys but ``controller`` (the forces are recorded; which
-    law produced them is not known here).
+    law produced them is not known here), the contact keys of the recorded gaps (time airborne,
+    lift-offs, largest gap, first lift-off: :func:`~susp_ros.core.nonlinear.recorded_contact`, the
+    statistics the car's stepper computes) and ``validity`` (the lines of :func:`validity_lines`,
+    the recorded travel against ``cfg.options``' stops), as the batch evaluator reports them.
     """
     plan = EpisodePlan.build(cfg.vehicle, [design], mode=cfg.mode, law=None, fs=cfg.fs, duration=cfg.duration,
-                             limits=cfg.limits)  # the recorded forces stand for the law
+                             limits=cfg.limits, options=cfg.options)  # the recorded forces stand for the law
     Cx, Dq, Df = plan.output_rows(NEEDED_OUTPUTS)
     x, q, f = (np.asarray(a, dtype=float) for a in (x, q, f))
     Y = outputs(Cx[0], Dq[0], Df[0], x.T, q.T, f.T)
@@ -530,8 +533,18 @@ def metrics_from_states(design: Design, cfg: EpisodeConfig, x: np.ndarray, q: np
     acc.update(Y[None])
     with np.errstate(over="ignore", invalid="ignore"):
         res = acc.result(plan.model, cfg.limits)
+        contact = recorded_contact(plan.car, x[None], q)
+        s = plan.car.Cs @ x.T  # the suspension extensions (4, N+1)
+    ok = bool(res["ok"][0])
+    for k in CONTACT_RESULT_KEYS:
+        res[k] = getattr(contact, k)
+    o = plan.options
+    travel = np.stack([s.min(axis=1), s.max(axis=1)], axis=1)
+    val = np.empty(1, dtype=object)
+    val[0] = validity_lines(o.linear, o.tyre_liftoff, o.stops(), contact.first_liftoff_t[0], travel) if ok else []
+    res["validity"] = val
     br = BatchResult(designs=plan.model.designs, mode=cfg.mode, metrics=res,
-                     errors=[None if bool(res["ok"][0]) else "response diverged or is not finite"])
+                     errors=[None if ok else "response diverged or is not finite"])
     return br.one(0)
 
 

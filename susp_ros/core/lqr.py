@@ -4,6 +4,13 @@ Full-state feedback ``F = -K X`` minimising ``J = int X^T Q X + F^T R F dt``
 on the continuous model ``(A, G)`` (paper eqs. 10-13).  Weights are given as
 log10 of the diagonal of Q (one per state, the paper's state order) and R is
 a multiple of the identity (forces in N).
+
+Actuator model (``lqr.actuator_model``): ``ideal`` (the paper's, the default) designs on ``(A, G)``,
+the actuator delivering the commanded force at once.  ``lag`` designs on the plant augmented with the
+first-order lag of :mod:`susp_ros.core.nonlinear` (``F' = (u - F) / tau``, :func:`augmented_plant`):
+the states are ``[X; F]`` (the delivered forces, which the nonlinear car's stepper carries), the input
+the commanded force u, and ``J = int X^T Q X + u^T R u dt`` (the forces themselves unweighted); the
+gain (4 x 20) gives ``u = -K [X; F]``.  As the bandwidth grows it tends to ``[K_ideal, 0]``.
 """
 from __future__ import annotations
 
@@ -14,7 +21,11 @@ import numpy as np
 from ..errors import LQRDesignError, ParameterError
 from .model import N_STATE, STATE_NAMES
 
-__all__ = ["DEFAULT_LOG_WEIGHTS", "log_weights", "lqr_gain", "lqr_gains", "WEIGHT_GROUPS"]
+__all__ = ["ACTUATOR_MODELS", "DEFAULT_LOG_WEIGHTS", "augmented_plant", "log_weights", "lqr_gain", "lqr_gains",
+           "WEIGHT_GROUPS"]
+
+#: what the LQR is designed on (``lqr.actuator_model``): the ideal actuator, or the one with its lag
+ACTUATOR_MODELS: tuple[str, str] = ("ideal", "lag")
 
 #: Groups of states sharing one weight in the configuration (state indices).
 WEIGHT_GROUPS: dict[str, tuple[int, ...]] = {
@@ -46,8 +57,27 @@ def log_weights(groups: Mapping[str, float] | None = None) -> np.ndarray:
     return w
 
 
-def lqr_gain(A: np.ndarray, G: np.ndarray, logw: Sequence[float] | np.ndarray, r: float = 1.0) -> np.ndarray:
+def augmented_plant(A: np.ndarray, G: np.ndarray, tau: float) -> tuple[np.ndarray, np.ndarray]:
+    """The plant with the actuator's first-order lag: ``d/dt [X; F] = Aa [X; F] + Ba u``.
+
+    ``Aa = [[A, G], [0, -I / tau]]``, ``Ba = [0; I / tau]`` (tau in s, > 0), for one design (A (16, 16)).
+    """
+    n, m = G.shape
+    Aa = np.zeros((n + m, n + m))
+    Aa[:n, :n] = A
+    Aa[:n, n:] = G
+    Aa[n:, n:] = -np.eye(m) / tau
+    Ba = np.zeros((n + m, m))
+    Ba[n:] = np.eye(m) / tau
+    return Aa, Ba
+
+
+def lqr_gain(A: np.ndarray, G: np.ndarray, logw: Sequence[float] | np.ndarray, r: float = 1.0, *,
+             tau: float = 0.0) -> np.ndarray:
     """LQR state-feedback gain K (4 x 16, N per state unit) for one design.
+
+    ``tau`` > 0 (s): designed on the plant with the actuator's lag (:func:`augmented_plant`), K is
+    4 x 20 (the last four columns on the delivered forces, N/N); 0: the ideal actuator.
 
     Raises
     ------
@@ -62,8 +92,13 @@ def lqr_gain(A: np.ndarray, G: np.ndarray, logw: Sequence[float] | np.ndarray, r
         raise ParameterError(f"LQR weights must be 16 finite log10 values ({', '.join(STATE_NAMES)}), got {logw!r}")
     if not (np.isfinite(r) and r > 0):
         raise ParameterError(f"LQR control weight r must be finite and positive, got {r!r}")
+    if not (np.isfinite(tau) and tau >= 0):
+        raise ParameterError(f"the actuator's time constant must be finite and >= 0 s, got {tau!r}")
     Q = np.diag(10.0 ** logw)
     R = r * np.eye(G.shape[1])
+    if tau > 0.0:
+        A, G = augmented_plant(A, G, tau)
+        Q = np.pad(Q, (0, G.shape[1]))  # the delivered forces unweighted
     try:
         K, _, _ = control.lqr(A, G, Q, R)
     except Exception as exc:  # control raises several types (ControlArgument, LinAlgError, ValueError)
@@ -76,21 +111,22 @@ def lqr_gain(A: np.ndarray, G: np.ndarray, logw: Sequence[float] | np.ndarray, r
     return K
 
 
-def lqr_gains(A: np.ndarray, G: np.ndarray, logw: np.ndarray, r: float = 1.0) -> tuple[np.ndarray, list[str | None]]:
-    """Gains for a population: A (P,16,16), logw (16,) or (P,16).
+def lqr_gains(A: np.ndarray, G: np.ndarray, logw: np.ndarray, r: float = 1.0, *,
+              tau: float = 0.0) -> tuple[np.ndarray, list[str | None]]:
+    """Gains for a population: A (P,16,16), logw (16,) or (P,16); ``tau`` as :func:`lqr_gain`.
 
     Returns
     -------
-    K : (P, 4, 16) gains, NaN for candidates whose design failed.
+    K : (P, 4, 16) gains ((P, 4, 20) with the lag), NaN for candidates whose design failed.
     errors : list of P messages (None where the design succeeded).
     """
     P = A.shape[0]
     logw = np.broadcast_to(np.asarray(logw, dtype=float), (P, N_STATE))
-    K = np.full((P, G.shape[1], N_STATE), np.nan)
+    K = np.full((P, G.shape[1], N_STATE + (G.shape[1] if tau > 0.0 else 0)), np.nan)
     errors: list[str | None] = [None] * P
     for p in range(P):
         try:
-            K[p] = lqr_gain(A[p], G, logw[p], r)
+            K[p] = lqr_gain(A[p], G, logw[p], r, tau=tau) if tau > 0.0 else lqr_gain(A[p], G, logw[p], r)
         except LQRDesignError as exc:
             errors[p] = str(exc)
     return K, errors

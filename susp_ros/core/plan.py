@@ -94,6 +94,8 @@ class EpisodeConfig:
     force_limit : float or None, actuator force limit (N), default None
     lqr_log_weights : (16,) log10 diagonal of the LQR state weight
     lqr_r : float, control weight (1/N^2 scale), default 1
+    lqr_actuator_model : "ideal" (default) or "lag": the LQR designed on the ideal actuator or on the plant
+        with the actuator's lag (``vehicle.actuator_bandwidth_hz`` > 0; :mod:`~susp_ros.core.lqr`)
     limits : Limits, constraint limits and alpha
     options : CarOptions, the nonlinear car's elements (:mod:`~susp_ros.core.nonlinear`; default: every one
         off, the linear car bit for bit)
@@ -114,6 +116,7 @@ class EpisodeConfig:
     limits: Limits = field(default_factory=Limits)
     options: CarOptions = field(default_factory=CarOptions)
     substeps: int = 1
+    lqr_actuator_model: str = "ideal"
 
     def __post_init__(self) -> None:
         if self.mode not in MODES:
@@ -133,6 +136,7 @@ class EpisodeConfig:
         _substeps(self.substeps)
         if not isinstance(self.options, CarOptions):
             raise ParameterError(f"options = {self.options!r} must be a CarOptions")
+        _actuator_tau(self.lqr_actuator_model, self.options)
         if self.road is None:
             object.__setattr__(self, "road", PaperDoubleDepression(a=self.vehicle.a, b=self.vehicle.b))
         params = law_params(self.controller, dict(self.controller_params))  # raises on a bad law or value
@@ -182,6 +186,18 @@ class EpisodeConfig:
         return replace(self, **kw)
 
 
+def _actuator_tau(model: Any, options: CarOptions) -> float:
+    """The time constant the LQR is designed with (s): 0 for ``ideal``, the lag's for ``lag``; else raise."""
+    if model not in lqr_mod.ACTUATOR_MODELS:
+        raise ParameterError(f"lqr.actuator_model = {model!r} must be one of {', '.join(lqr_mod.ACTUATOR_MODELS)}")
+    if model == "ideal":
+        return 0.0
+    if options.actuator_tau == 0.0:
+        raise ParameterError("lqr.actuator_model = lag designs the LQR on the actuator's lag: it needs "
+                             "vehicle.actuator_bandwidth_hz > 0")
+    return options.actuator_tau
+
+
 def _substeps(n: Any) -> int:
     """``n`` if it is an integer >= 1 (the nonlinear car's integration steps per plant step), else raise."""
     if isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 1:
@@ -222,7 +238,8 @@ class EpisodePlan:
     fs : plant rate (Hz);  every : plant steps per controller update (zero-order hold)
     duration : episode length (s);  force_limit : actuator limit (N) or None
     limits : constraint limits and alpha of the metrics
-    lqr_weights : (16,) or (P, 16) log10 LQR state weights, None without an LQR;  lqr_r : its control weight
+    lqr_weights : (16,) or (P, 16) log10 LQR state weights, None without an LQR;  lqr_r : its control weight;
+        lqr_actuator_model : "ideal" or "lag" (the gain then (P, 4, 20), on the states and the delivered forces)
     options : the nonlinear car's elements (every one off: the linear car);  substeps : its integration
         steps per plant step;  ``car`` (built on first use) is its :class:`~susp_ros.core.nonlinear.NonlinearCar`
     """
@@ -243,6 +260,7 @@ class EpisodePlan:
     lqr_r: float = 1.0
     options: CarOptions = field(default_factory=CarOptions)
     substeps: int = 1
+    lqr_actuator_model: str = "ideal"
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -251,7 +269,7 @@ class EpisodePlan:
               lqr_log_weights: Any = None, lqr_r: float = 1.0, fs: float = 1000.0,
               controller_rate: float | None = None, duration: float = 10.0, force_limit: float | None = None,
               limits: Limits | None = None, plant_given: bool = False, options: CarOptions | None = None,
-              substeps: int = 1) -> EpisodePlan:
+              substeps: int = 1, lqr_actuator_model: str = "ideal") -> EpisodePlan:
         """The plan of P designs.
 
         Parameters
@@ -271,6 +289,7 @@ class EpisodePlan:
             dampers are its ``c_min`` instead of replacing them (the controller node)
         options : the nonlinear car's elements (default: every one off);  substeps : its integration steps
             per plant step
+        lqr_actuator_model : "ideal" or "lag" (the LQR designed on the options' actuator lag)
 
         Raises
         ------
@@ -298,15 +317,17 @@ class EpisodePlan:
         model = build_model(vehicle, plant)
         errors: list[str | None] = [None] * P
         weights = None
+        opts = CarOptions() if options is None else options
+        tau = _actuator_tau(lqr_actuator_model, opts)
         if ctl is not None and ctl.name == "lqr":
             weights = np.asarray(lqr_mod.log_weights() if lqr_log_weights is None else lqr_log_weights)
-            K, errors = lqr_mod.lqr_gains(model.A, model.G, weights, lqr_r)
+            K, errors = lqr_mod.lqr_gains(model.A, model.G, weights, lqr_r, tau=tau)
             failed = np.array([e is not None for e in errors])
             ctl = replace(ctl, K=np.where(failed[:, None, None], 0.0, K))
         return cls(vehicle=vehicle, mode=mode, designs=x, plant=plant, model=model, law=ctl, lqr_errors=errors,
                    fs=float(fs), every=every, duration=float(duration), force_limit=force_limit,
                    limits=limits if limits is not None else Limits(), lqr_weights=weights, lqr_r=float(lqr_r),
-                   options=CarOptions() if options is None else options, substeps=_substeps(substeps))
+                   options=opts, substeps=_substeps(substeps), lqr_actuator_model=lqr_actuator_model)
 
     def rebuilt(self, idx: Any = None, designs: np.ndarray | None = None) -> EpisodePlan:
         """The plan built afresh (model, LQR, discretisation) for the designs ``idx`` only, or for other
@@ -323,7 +344,7 @@ class EpisodePlan:
                                  law_values=vals, lqr_log_weights=w, lqr_r=self.lqr_r, fs=self.fs,
                                  controller_rate=self.fs / self.every, duration=self.duration,
                                  force_limit=self.force_limit, limits=self.limits, options=self.options,
-                                 substeps=self.substeps)
+                                 substeps=self.substeps, lqr_actuator_model=self.lqr_actuator_model)
 
     @classmethod
     def from_config(cls, cfg: EpisodeConfig, designs: Design | Sequence[Design] | np.ndarray, *,
@@ -339,7 +360,7 @@ class EpisodePlan:
                          lqr_log_weights=cfg.lqr_log_weights if lqr_log_weights is None else lqr_log_weights,
                          lqr_r=cfg.lqr_r, fs=cfg.fs, controller_rate=cfg.controller_rate, duration=cfg.duration,
                          force_limit=cfg.force_limit, limits=cfg.limits, options=cfg.options,
-                         substeps=cfg.substeps)
+                         substeps=cfg.substeps, lqr_actuator_model=cfg.lqr_actuator_model)
 
     @classmethod
     def for_plant(cls, vehicle: Vehicle, design: Design, mode: str, rate: float, duration: float, *,
@@ -400,7 +421,8 @@ class EpisodePlan:
 
     @property
     def K(self) -> np.ndarray | None:
-        """(P, 4, 16) gain of a linear law (``F = -K x``), None when passive or nonlinear."""
+        """(P, 4, 16) gain of a linear law (``F = -K x``; (P, 4, 20) for an LQR designed on the actuator's lag,
+        on the states and the delivered forces), None when passive or nonlinear."""
         return self.law.K if self.law is not None and self.law.linear else None
 
     @property
@@ -483,13 +505,18 @@ class EpisodePlan:
         Raises
         ------
         ParameterError
-            The law is nonlinear (``semi_skyhook``): it has no frequency response.
+            The law is nonlinear (``semi_skyhook``): it has no frequency response; or the LQR was
+            designed on the actuator's lag (its gain needs the lag's states).
         """
         if self.nonlinear is not None:
             assert self.law is not None
             raise ParameterError(f"the frequency domain needs a linear law; {self.law.name} is not "
                                  "(its damping depends on the sign of the motion)")
-        return self.K
+        K = self.K
+        if K is not None and K.shape[2] != 16:
+            raise ParameterError("the frequency domain's car has no actuator states: it takes the LQR designed on "
+                                 "the ideal actuator (lqr.actuator_model = ideal), not on the lag")
+        return K
 
     def controllers(self) -> list[LawDescription | None] | None:
         """Per design ``{"name", "params"}`` of the law (an active episode), else None."""

@@ -243,8 +243,9 @@ def test_metrics_from_states_equals_evaluate_one(kw):
     ref = evaluate_one(d, cfg)
     assert_metrics_close(again, ref, 1e-9)
     assert again["feasible"] == ref["feasible"]
-    # recorded forces: the law is not known there; contact and validity are the simulated episode's
-    assert set(again) == set(ref) - {"controller", *EPISODE_KEYS}
+    # recorded forces: the law is not known there; contact and validity are those of the recorded states
+    assert set(again) == set(ref) - {"controller"}
+    assert all(again[k] == ref[k] for k in EPISODE_KEYS)
 
 
 def test_time_history_outputs_are_consistent():

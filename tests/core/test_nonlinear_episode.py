@@ -227,3 +227,26 @@ def test_time_histories_of_the_nonlinear_car_are_the_evaluators_episode():
     assert [np.abs(y[f"travel_{i}"]).max() for i in range(1, 5)] == pytest.approx(r["travel_max"], rel=1e-12)
     lin = time_histories(GA_P, cfg.replace(options=CarOptions()))[1]
     assert np.abs(lin["seat_acc"] - y["seat_acc"]).max() > 1e-3  # the elements act
+
+
+@pytest.mark.parametrize("options", [CarOptions(), CarOptions(tyre_liftoff=True)], ids=["linear", "liftoff"])
+def test_metrics_from_recorded_states_report_the_contact_and_validity_as_the_batch_evaluator(options):
+    """metrics_from_states of an episode's recorded states and forces gives the batch evaluator's contact keys
+    (the same statistics of the same gaps: bit for bit where both come from the car's stepper, to round-off on
+    the linear car, whose recorded states are the numpy stepper's) and its validity lines; on the linear car a
+    wheel that would lift off is named, as evaluate names it."""
+    from susp_ros.core.evaluate import metrics_from_states, time_histories
+
+    cfg = EpisodeConfig(road=BUMP, duration=1.5, options=options)
+    _, y = time_histories(GA_P, cfg)
+    q = np.stack([y[f"road_{i}"] for i in range(1, 5)], axis=1)
+    f = np.stack([y[f"force_{i}"] for i in range(1, 5)], axis=1)
+    got = metrics_from_states(GA_P, cfg, y["x"], q, f)
+    ref = evaluate_one(GA_P, cfg)
+    for k in EPISODE_KEYS:
+        if options.linear and k != "validity":
+            assert got[k] == pytest.approx(ref[k], rel=1e-12, abs=0.0, nan_ok=True), k
+        else:
+            assert got[k] == ref[k], k
+    assert max(got["liftoffs"]) >= 1 and max(got["time_airborne"]) > 0.0 and max(got["gap_max"]) > 0.0
+    assert any("lift off" in line for line in got["validity"]) == options.linear

@@ -9,7 +9,8 @@
 from __future__ import annotations
 
 from .options import AXLES, OPTION_KEYS, CarOptions, Curve, car_options_from_mapping, linear_curve, load_curve
-from .stepper import Contact, NonlinearCar, corrected_outputs, nonlinear_metrics, nonlinear_response
+from .stepper import Contact, NonlinearCar, corrected_outputs, nonlinear_metrics, nonlinear_response, recorded_contact
 
 __all__ = ["AXLES", "OPTION_KEYS", "CarOptions", "Curve", "car_options_from_mapping", "linear_curve", "load_curve",
-           "Contact", "NonlinearCar", "corrected_outputs", "nonlinear_metrics", "nonlinear_response"]
+           "Contact", "NonlinearCar", "corrected_outputs", "nonlinear_metrics", "nonlinear_response",
+           "recorded_contact"]

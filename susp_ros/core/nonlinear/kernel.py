@@ -24,7 +24,7 @@ import numpy as np
 from ..iso2631.compiled import iso_step, sos_step, tuple_setitem
 from ..jit import njit_variant
 
-__all__ = ["kernel", "accumulator"]
+__all__ = ["kernel", "accumulator", "contact_of_gaps"]
 
 _KERNELS: dict[bool, Callable[..., None]] = {}
 _ACCUMULATORS: dict[bool, Callable[..., None]] = {}
@@ -40,6 +40,34 @@ def _curve(x, brk, sl, ic, nseg, i):  # pragma: no cover - compiled
     while j < nseg - 1 and x >= brk[i, j]:
         j += 1
     return sl[i, j] * x + ic[i, j]
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _contact(g, g0, k, dt, stat, p, i):  # pragma: no cover - compiled
+    """The contact statistics ``stat[p, i]`` of wheel i after sample k, its gap ``g`` (m, > 0: in the air),
+    ``g0`` the gap at sample k - 1: time airborne (s, the gap linear between samples), lift-offs, largest
+    gap, first lift-off time (NaN until one)."""
+    if k > 0:
+        if g > 0.0 and g0 > 0.0:
+            stat[p, i, 0] += dt
+        elif g > 0.0 or g0 > 0.0:
+            gp, gn = (g, g0) if g > 0.0 else (g0, g)
+            stat[p, i, 0] += dt * gp / (gp - gn)
+        if g > 0.0 and g0 <= 0.0:
+            stat[p, i, 1] += 1.0
+            if np.isnan(stat[p, i, 3]):
+                stat[p, i, 3] = (k - 1) * dt + dt * (-g0) / (g - g0)
+    stat[p, i, 2] = max(stat[p, i, 2], g)
+
+
+@numba.njit(cache=True, nogil=True)
+def contact_of_gaps(gaps, dt, stat):  # pragma: no cover - compiled
+    """:func:`_contact` over recorded gaps (P, 4, N + 1) (m) at step ``dt``, into ``stat`` (P, 4, 4)."""
+    P, w, n1 = gaps.shape
+    for p in range(P):
+        for i in range(w):
+            for k in range(n1):
+                _contact(gaps[p, i, k], gaps[p, i, k - 1] if k > 0 else 0.0, k, dt, stat, p, i)
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
@@ -108,6 +136,7 @@ def _block(  # noqa: C901 - the compiled loop nest, kept whole for numba
     P, n, _ = Phi.shape
     n1 = q.shape[0]
     nn = Bn1.shape[1]
+    nk = K.shape[2]
     h = 1.0 / ns
     for p in numba.prange(P):
         z = z_all[p].copy()
@@ -129,18 +158,7 @@ def _block(  # noqa: C901 - the compiled loop nest, kept whole for numba
             # contact: the gap of each wheel at sample k
             for i in range(4):
                 g = z[iw[i]] - q[k, i] - wgap[p, i]
-                if k > 0:
-                    g0 = gprev[p, i]
-                    if g > 0.0 and g0 > 0.0:
-                        stat[p, i, 0] += dt
-                    elif g > 0.0 or g0 > 0.0:
-                        gp, gn = (g, g0) if g > 0.0 else (g0, g)
-                        stat[p, i, 0] += dt * gp / (gp - gn)
-                    if g > 0.0 and g0 <= 0.0:
-                        stat[p, i, 1] += 1.0
-                        if np.isnan(stat[p, i, 3]):
-                            stat[p, i, 3] = (k - 1) * dt + dt * (-g0) / (g - g0)
-                stat[p, i, 2] = max(stat[p, i, 2], g)
+                _contact(g, gprev[p, i], k, dt, stat, p, i)
                 gprev[p, i] = g
             if k + 1 >= n1:
                 if susp_on:
@@ -153,8 +171,8 @@ def _block(  # noqa: C901 - the compiled loop nest, kept whole for numba
             if kind > 0 and k % every == 0:
                 for i in range(4):
                     f = 0.0
-                    if kind == 1:
-                        for m in range(16):
+                    if kind == 1:  # the car's 16 states, and the delivered forces for a gain designed on the lag
+                        for m in range(nk):
                             f -= K[p, i, m] * z[m]
                     elif kind == 3:  # commanded forces given per sample (a controller elsewhere)
                         f = cmd[p, k, i]

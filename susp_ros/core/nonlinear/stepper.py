@@ -25,7 +25,8 @@ from ..model import OUT, FullCarModel, output_matrices, outputs
 from ..params import DESIGN_NAMES
 from .options import CarOptions, Curve
 
-__all__ = ["NonlinearCar", "Contact", "nonlinear_response", "nonlinear_metrics", "corrected_outputs"]
+__all__ = ["NonlinearCar", "Contact", "nonlinear_response", "nonlinear_metrics", "corrected_outputs",
+           "recorded_contact"]
 
 #: per wheel statistics of :class:`Contact`, in this order
 CONTACT_KEYS = ("time_airborne", "liftoffs", "gap_max", "first_liftoff_t")
@@ -154,7 +155,7 @@ def _control(law: ControlLaw | np.ndarray | None, P: int) -> tuple[int, np.ndarr
     if law is None:
         return 0, K, semi, Vb, Vw
     if isinstance(law, np.ndarray):
-        return 1, np.ascontiguousarray(np.broadcast_to(law, (P, 4, 16)), dtype=float), semi, Vb, Vw
+        return 1, np.ascontiguousarray(np.broadcast_to(law, (P, 4, law.shape[-1])), dtype=float), semi, Vb, Vw
     if law.K is not None:
         return 1, np.ascontiguousarray(law.K, dtype=float), semi, Vb, Vw
     if law.name != "semi_skyhook":
@@ -170,7 +171,8 @@ def nonlinear_response(car: NonlinearCar, q: np.ndarray, on_block: Callable[[int
                        x0: np.ndarray | None = None) -> Contact:
     """Run one episode on road samples ``q`` (N+1, 4) (m) at the car's plant step.
 
-    ``law``: None (passive), gains K (P, 4, 16) (``F = -K x``) or a :class:`ControlLaw` (a linear
+    ``law``: None (passive), gains K (P, 4, 16) (``F = -K x``; (P, 4, 20) ``u = -K [x; F]`` with the
+    delivered forces, a gain designed on the lag, :func:`susp_ros.core.lqr.lqr_gain`) or a :class:`ControlLaw` (a linear
     law's gain, or ``semi_skyhook`` computed in the kernel); held for ``every`` plant steps and
     clipped to +-``limit`` (N, None: none) as :class:`susp_ros.core.simulate.Controller` does.
     ``command`` (N+1, 4) or (P, N+1, 4) instead of a law: the commanded forces (N) taken at the
@@ -188,6 +190,9 @@ def nonlinear_response(car: NonlinearCar, q: np.ndarray, on_block: Callable[[int
         raise ParameterError(f"road samples must be (N+1, 4) with N >= 1, got {q.shape}")
     P = car.size
     kind, K, semi, Vb, Vw = _control(law, P)
+    if K.shape[2] not in (16, car.Phi.shape[1]):
+        raise ParameterError(f"a gain on {K.shape[2]} states needs the actuator's lag (vehicle.actuator_bandwidth_hz "
+                             "> 0): the stepper carries the delivered forces only then")
     cmd = np.zeros((1, 1, 4))
     if command is not None:
         if law is not None:
@@ -219,8 +224,26 @@ def nonlinear_response(car: NonlinearCar, q: np.ndarray, on_block: Callable[[int
             o.kscale, o.stops, float(o.tau), float(o.rlim), o.nfa, kind, K, semi, Vb, Vw, cmd, int(every), lim, q, qd,
             o.substeps, o.dt, k0, nb, z, u, gprev, stat, X, F, Fc)
         on_block(k0, X[:, :, :nb], F[:, :, :nb], Fc[:, :, :nb])
+    return _contact_result(stat)
+
+
+def _contact_result(stat: np.ndarray) -> Contact:
     stat[:, :, 2] = np.maximum(stat[:, :, 2], 0.0)
     return Contact(*(stat[:, :, i].copy() for i in range(4)))
+
+
+def recorded_contact(car: NonlinearCar, x: np.ndarray, q: np.ndarray) -> Contact:
+    """The :class:`Contact` of recorded states ``x`` (P, N+1, 16) on road samples ``q`` (N+1, 4) at the car's
+    step: the statistics :func:`nonlinear_response` computes while it steps, of the same gaps."""
+    from .kernel import contact_of_gaps
+
+    x = np.asarray(x, dtype=float)
+    q = np.asarray(q, dtype=float)
+    gaps = np.ascontiguousarray(x[:, :, car.iw].transpose(0, 2, 1) - q.T[None] - car.wgap[:, :, None])
+    stat = np.zeros((gaps.shape[0], 4, 4))
+    stat[:, :, 3] = np.nan
+    contact_of_gaps(gaps, car.dt, stat)
+    return _contact_result(stat)
 
 
 def corrected_outputs(Cx: np.ndarray, Dq: np.ndarray, Df: np.ndarray, force_rows: np.ndarray, X: np.ndarray,

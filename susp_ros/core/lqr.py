@@ -11,6 +11,11 @@ first-order lag of :mod:`susp_ros.core.nonlinear` (``F' = (u - F) / tau``, :func
 the states are ``[X; F]`` (the delivered forces, which the nonlinear car's stepper carries), the input
 the commanded force u, and ``J = int X^T Q X + u^T R u dt`` (the forces themselves unweighted); the
 gain (4 x 20) gives ``u = -K [X; F]``.  As the bandwidth grows it tends to ``[K_ideal, 0]``.
+On the lagged plant it costs no more than the ideal-designed gain from any initial state (and for
+white-noise disturbances through any input), which is what LQR promises; on a given road it need not
+ride better: on the paper's road with a 10 Hz actuator its seat a_w is 0.136 m/s^2 against 0.082 for
+the ideal-designed gain (the default weights were fitted with the ideal actuator), while at 5 Hz the
+ideal-designed gain destabilises the lagged plant and the lag-designed one does not.
 """
 from __future__ import annotations
 

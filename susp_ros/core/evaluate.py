@@ -39,7 +39,7 @@ __all__ = ["MODES", "METHODS", "EpisodeConfig", "EpisodePlan", "BatchResult", "e
 RESULT_KEYS: tuple[str, ...] = METRIC_KEYS + CORNER_KEYS + ("g", "objective", "feasible")
 #: the per-wheel contact keys of a simulated episode's result (:class:`~susp_ros.core.nonlinear.Contact`)
 CONTACT_RESULT_KEYS: tuple[str, ...] = ("time_airborne", "liftoffs", "gap_max", "first_liftoff_t")
-#: the keys a simulated episode's result has beyond :data:`RESULT_KEYS` (not :func:`metrics_from_states`'s)
+#: the keys a simulated or recorded episode's result has beyond :data:`RESULT_KEYS`
 EPISODE_KEYS: tuple[str, ...] = (*CONTACT_RESULT_KEYS, "travel_beyond_stops", "validity")
 
 
@@ -94,8 +94,8 @@ class DesignResult(_DesignResultKeys, total=False):
     Units as in :mod:`~susp_ros.core.metrics`; the per-corner lists in corner
     order FL, RL, FR, RR.  The keys are :data:`RESULT_KEYS`, ``design``,
     ``out_of_bounds``, ``mode``, ``error``, in an active episode whose law is
-    known, ``controller`` (a test keeps them equal), and from a simulated episode (not
-    :func:`metrics_from_states`) the contact keys and ``validity``.  (``total=False`` rather than
+    known, ``controller`` (a test keeps them equal), and from a simulated or recorded episode
+    (:func:`metrics_from_states`) the keys of :data:`EPISODE_KEYS`.  (``total=False`` rather than
     ``NotRequired``: Python 3.11 does not see ``NotRequired`` in a postponed annotation.)
     """
 
@@ -593,19 +593,27 @@ def metrics_from_states(design: Design, cfg: EpisodeConfig, x: np.ndarray, q: np
     Returns
     -------
     dict with the ``susp eval --json`` keys but ``controller`` (the forces are recorded; which
-    law produced them is not known here).
+    law produced them is not known here) and the keys of :data:`EPISODE_KEYS` of the recorded states as
+    the ``iso_metrics`` node reports them (:meth:`EpisodeWatch.results`: the contact statistics the car's
+    stepper computes, of the same gaps, :class:`~susp_ros.core.nonlinear.ContactTracker`; the travel
+    beyond ``cfg.options``' stops; ``validity``), as the batch evaluator does.
     """
     plan = EpisodePlan.build(cfg.vehicle, [design], mode=cfg.mode, law=None, fs=cfg.fs, duration=cfg.duration,
-                             limits=cfg.limits)  # the recorded forces stand for the law
+                             limits=cfg.limits, options=cfg.options)  # the recorded forces stand for the law
     Cx, Dq, Df = plan.output_rows(NEEDED_OUTPUTS)
     x, q, f = (np.asarray(a, dtype=float) for a in (x, q, f))
     Y = outputs(Cx[0], Dq[0], Df[0], x.T, q.T, f.T)
     acc = EpisodeAccumulator(1, cfg.fs)
     acc.update(Y[None])
+    watch = EpisodeWatch(plan, q, track_contact=True)
     with np.errstate(over="ignore", invalid="ignore"):
         res = acc.result(plan.model, cfg.limits)
+        F = f.T[None]
+        watch(0, x.T[None], F, np.zeros_like(F))  # the whole episode, one block
+        res.update(watch.results(res, res["ok"]))
+    ok = bool(res["ok"][0])
     br = BatchResult(designs=plan.model.designs, mode=cfg.mode, metrics=res,
-                     errors=[None if bool(res["ok"][0]) else "response diverged or is not finite"])
+                     errors=[None if ok else "response diverged or is not finite"])
     return br.one(0)
 
 

@@ -21,20 +21,46 @@ from collections.abc import Callable
 import numba
 import numpy as np
 
+from ..iso2631.compiled import iso_step, sos_step, tuple_setitem
 from ..jit import njit_variant
 
-__all__ = ["kernel", "contact_block", "element_forces"]
+__all__ = ["kernel", "accumulator", "contact_block", "element_forces"]
 
 _KERNELS: dict[bool, Callable[..., None]] = {}
+_ACCUMULATORS: dict[bool, Callable[..., None]] = {}
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
-def _curve(x, brk, sl, ic, nseg):  # pragma: no cover - compiled
-    """Piecewise linear curve: segment j = number of interior breakpoints <= x; ``sl[j] * x + ic[j]``."""
+def _curve(x, brk, sl, ic, nseg, i):  # pragma: no cover - compiled
+    """Piecewise linear curve of corner i: segment j = number of interior breakpoints <= x; ``sl[i, j] x + ic[i, j]``.
+
+    The curves' arrays are indexed whole (no row views: a view per call costs a reference count).
+    """
     j = 0
-    while j < nseg - 1 and x >= brk[j]:
+    while j < nseg - 1 and x >= brk[i, j]:
         j += 1
-    return sl[j] * x + ic[j]
+    return sl[i, j] * x + ic[i, j]
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _contact(g, k, dt, gprev, stat, p, i):  # pragma: no cover - compiled
+    """The contact statistics ``stat[p, i]`` (time airborne, lift-offs, largest gap, first lift-off) of wheel ``i``
+    of design ``p`` after its gap ``g`` (m, positive: airborne) at sample ``k``, ``gprev[p, i]`` the gap at sample
+    k - 1 (then set to ``g``): the time airborne with the gap linear between samples, the first lift-off time NaN
+    until one.  The arrays are indexed whole (no row views, as :func:`_curve`)."""
+    if k > 0:
+        g0 = gprev[p, i]
+        if g > 0.0 and g0 > 0.0:
+            stat[p, i, 0] += dt
+        elif g > 0.0 or g0 > 0.0:
+            gp, gn = (g, g0) if g > 0.0 else (g0, g)
+            stat[p, i, 0] += dt * gp / (gp - gn)
+        if g > 0.0 and g0 <= 0.0:
+            stat[p, i, 1] += 1.0
+            if np.isnan(stat[p, i, 3]):
+                stat[p, i, 3] = (k - 1) * dt + dt * (-g0) / (g - g0)
+    stat[p, i, 2] = max(stat[p, i, 2], g)
+    gprev[p, i] = g
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
@@ -43,17 +69,26 @@ def _corrections(z, qa, qd, u, p, susp_on, tyre_on, rate_on, Cs, Cv, iw, ivw, wg
     """The corrections N (suspension forces 4, tyre forces 4, actuator rates 4; those on) into ``out``."""
     col = 0
     if susp_on:
+        s0 = s1 = s2 = s3 = 0.0
+        v0 = v1 = v2 = v3 = 0.0
+        for j in range(16):  # the four corners' sums side by side (Cs, Cv transposed), each in the row's order
+            zj = z[j]
+            s0 += Cs[j, 0] * zj
+            s1 += Cs[j, 1] * zj
+            s2 += Cs[j, 2] * zj
+            s3 += Cs[j, 3] * zj
+            v0 += Cv[j, 0] * zj
+            v1 += Cv[j, 1] * zj
+            v2 += Cv[j, 2] * zj
+            v3 += Cv[j, 3] * zj
         for i in range(4):
-            s = 0.0
-            v = 0.0
-            for j in range(16):
-                s += Cs[i, j] * z[j]
-                v += Cv[i, j] * z[j]
+            s = s0 if i == 0 else (s1 if i == 1 else (s2 if i == 2 else s3))
+            v = v0 if i == 0 else (v1 if i == 1 else (v2 if i == 2 else v3))
             f = 0.0
             if dmp_n[i] > 0:  # -c (h(v) - v)
-                f -= cscale[p, i] * (_curve(v, dmp_b[i], dmp_s[i], dmp_i[i], dmp_n[i]) - v)
+                f -= cscale[p, i] * (_curve(v, dmp_b, dmp_s, dmp_i, dmp_n[i], i) - v)
             if spr_n[i] > 0:  # -k (g(s) - s)
-                f -= kscale[p, i] * (_curve(s, spr_b[i], spr_s[i], spr_i[i], spr_n[i]) - s)
+                f -= kscale[p, i] * (_curve(s, spr_b, spr_s, spr_i, spr_n[i], i) - s)
             d = -s - stops[i, 0]  # bump: pushes the body up
             if d > 0.0:
                 f += stops[i, 1] * d + stops[i, 2] * d * d * d
@@ -75,25 +110,6 @@ def _corrections(z, qa, qd, u, p, susp_on, tyre_on, rate_on, Cs, Cv, iw, ivw, wg
             out[col + i] = min(max(r, -rlim), rlim) - r
 
 
-@numba.njit(cache=True, nogil=True, inline="always")
-def _contact(g, k, dt, gprev, st, i):  # pragma: no cover - compiled
-    """The contact statistics ``st`` (time airborne, lift-offs, largest gap, first lift-off) of one wheel ``i``
-    after its gap ``g`` (m, positive: airborne) at sample ``k`` (``gprev[i]``: the gap at sample k - 1)."""
-    if k > 0:
-        g0 = gprev[i]
-        if g > 0.0 and g0 > 0.0:
-            st[0] += dt
-        elif g > 0.0 or g0 > 0.0:
-            gp, gn = (g, g0) if g > 0.0 else (g0, g)
-            st[0] += dt * gp / (gp - gn)
-        if g > 0.0 and g0 <= 0.0:
-            st[1] += 1.0
-            if np.isnan(st[3]):
-                st[3] = (k - 1) * dt + dt * (-g0) / (g - g0)
-    st[2] = max(st[2], g)
-    gprev[i] = g
-
-
 @numba.njit(cache=True, nogil=True)
 def contact_block(G, k0, dt, gprev, stat):  # pragma: no cover - compiled
     """The contact statistics after the gaps ``G`` (P, 4, nb) (m) of samples ``k0 .. k0 + nb - 1``: the rule
@@ -103,14 +119,15 @@ def contact_block(G, k0, dt, gprev, stat):  # pragma: no cover - compiled
     for p in range(P):
         for j in range(nb):
             for i in range(4):
-                _contact(G[p, i, j], k0 + j, dt, gprev[p], stat[p, i], i)
+                _contact(G[p, i, j], k0 + j, dt, gprev, stat, p, i)
 
 
 @numba.njit(cache=True, nogil=True)
 def element_forces(z_all, Cs, Cv, dmp_b, dmp_s, dmp_i, dmp_n, spr_b, spr_s, spr_i, spr_n, cscale, kscale, stops,
                    out):  # pragma: no cover - compiled
     """The suspension elements' correction forces (P, 4) (N) at the states ``z_all`` (P, n): what the stepper
-    reports as ``Fc`` at a sample (curves beyond their linear part, stops), for a car stepped one sample at a time."""
+    reports as ``Fc`` at a sample (curves beyond their linear part, stops), for a car stepped one sample at a time.
+    ``Cs``, ``Cv`` transposed (16, 4), as :func:`_block` takes them."""
     P = z_all.shape[0]
     dummy = np.zeros(4)
     iw = np.zeros(4, dtype=np.int64)
@@ -129,7 +146,7 @@ def _block(  # noqa: C901 - the compiled loop nest, kept whole for numba
     """Samples ``k0 .. k0 + nb - 1`` of every design; state carried in ``z_all``, ``u_all``, ``gprev``, ``stat``.
 
     Every matrix is given transposed, (P, inputs, n): ``Phi[p].T``, ``Bq0[p].T`` ... ``Bn1[p].T``,
-    ``BnS[p].T`` (with ``BnS = Bn0 + Bn1``).
+    ``BnS[p].T`` (with ``BnS = Bn0 + Bn1``), and so are the travel and travel-rate rows ``Cs``, ``Cv`` (16, 4).
 
     Writes per sample k: the car's state ``X[p, :, j]``, the actuator force ``F[p, :, j]`` (delivered;
     for the ideal actuator the force held over the step ending at k, as the linear stepper reports it)
@@ -140,6 +157,7 @@ def _block(  # noqa: C901 - the compiled loop nest, kept whole for numba
     P, n, _ = Phi.shape
     n1 = q.shape[0]
     nn = Bn1.shape[1]
+    nk = K.shape[2]
     h = 1.0 / ns
     for p in numba.prange(P):
         z = z_all[p].copy()
@@ -160,7 +178,7 @@ def _block(  # noqa: C901 - the compiled loop nest, kept whole for numba
                 F[p, i, j] = z[16 + i] if nfa else u[i]
             # contact: the gap of each wheel at sample k
             for i in range(4):
-                _contact(z[iw[i]] - q[k, i] - wgap[p, i], k, dt, gprev[p], stat[p, i], i)
+                _contact(z[iw[i]] - q[k, i] - wgap[p, i], k, dt, gprev, stat, p, i)
             if k + 1 >= n1:
                 if susp_on:
                     _corrections(z, q[k], qd[k - 1], u, p, susp_on, False, False, Cs, Cv, iw, ivw, wgap, kt, ct,
@@ -172,8 +190,8 @@ def _block(  # noqa: C901 - the compiled loop nest, kept whole for numba
             if kind > 0 and k % every == 0:
                 for i in range(4):
                     f = 0.0
-                    if kind == 1:
-                        for m in range(16):
+                    if kind == 1:  # the car's 16 states, and the delivered forces for a gain designed on the lag
+                        for m in range(nk):
                             f -= K[p, i, m] * z[m]
                     elif kind == 3:  # commanded forces given per sample (a controller elsewhere)
                         f = cmd[p, k, i]
@@ -239,6 +257,92 @@ def _block(  # noqa: C901 - the compiled loop nest, kept whole for numba
                     Fc[p, i, j] = 0.0
         z_all[p] = z
         u_all[p] = u
+
+
+def _accumulate(  # noqa: C901 - the compiled loop nest, kept whole for numba
+        M, cols, ncol, X, q, F, Fc, k0, nb, fs, nt, acc_i, jerk_i, force_i, rate_i, sos, zf0, st0, jl0,
+        zf, st, jl, ring, pos, ymax, fin, fst):  # pragma: no cover - compiled
+    """Every statistic of :class:`~susp_ros.core.metrics.EpisodeAccumulator` for samples ``k0 .. k0 + nb - 1``.
+
+    Per design (``prange``) and sample: the output rows ``y = M[p] w`` with ``w = [x (16), Q (4), F (4),
+    Fc (4)]`` (the output equation with the elements' forces, :func:`.stepper.corrected_outputs`;
+    the products over the columns ``cols[r, :ncol[r]]`` where some design's ``M`` is not zero), their max |y|,
+    and for the seat and body accelerations (rows ``acc_i``) the jerk, the Wk filter and the ISO 2631-1
+    sums (:mod:`susp_ros.core.iso2631.compiled`, as the fused linear kernel), and per corner sum F^2,
+    sum |F v|, max |F v| (``force_i``, ``rate_i``).  The carried state: filter ``zf`` (P, 4 n_sections),
+    sums ``st`` (P, 10), jerk ``jl`` (P, 4), MTVV ring ``ring`` (P, 2, nt) and ``pos`` (P,) (tuples
+    ``zf0``, ``st0``, ``jl0`` give their sizes), ``ymax`` (P, r), ``fin`` (P,) and ``fst`` (P, 12).  A
+    design whose outputs are not finite feeds zeros to its filter from then on (its result is discarded).
+    """
+    P = X.shape[0]
+    r = M.shape[1]
+    for p in numba.prange(P):
+        Mp = M[p]
+        y = np.empty(r)
+        w = np.empty(28)
+        z = zf0
+        for i in range(len(zf0)):
+            z = tuple_setitem(z, i, zf[p, i])
+        sv = st0
+        for i in range(len(st0)):
+            sv = tuple_setitem(sv, i, st[p, i])
+        jv = jl0
+        for i in range(len(jl0)):
+            jv = tuple_setitem(jv, i, jl[p, i])
+        ok = fin[p]
+        ps = pos[p]
+        rg = ring[p]
+        mx = ymax[p]
+        fs_ = fst[p]
+        for j in range(nb):
+            for i in range(16):
+                w[i] = X[p, i, j]
+            for i in range(4):
+                w[16 + i] = q[k0 + j, i]
+                w[20 + i] = F[p, i, j]
+                w[24 + i] = Fc[p, i, j]
+            for i in range(r):
+                t = 0.0
+                for c in range(ncol[i]):
+                    m = cols[i, c]
+                    t += Mp[i, m] * w[m]
+                y[i] = t
+                a = abs(t)
+                if not a < np.inf:
+                    ok = False
+                mx[i] = max(mx[i], a)
+            for c in range(4):
+                f = y[force_i[c]]
+                pw = abs(f * y[rate_i[c]])
+                fs_[c] += f * f
+                fs_[4 + c] += pw
+                fs_[8 + c] = max(fs_[8 + c], pw)
+            av = (y[acc_i[0]], y[acc_i[1]]) if ok else (0.0, 0.0)
+            if k0 + j == 0:
+                jv = (0.0, av[0], 0.0, av[1])  # j[0] = 0
+            wv, z = sos_step(sos, z, av)
+            jv, sv = iso_step(av, wv, jv, sv, rg, ps)
+            ps += 1
+            if ps == nt:
+                ps = 0
+        for s in range(2):
+            mx[jerk_i[s]] = max(mx[jerk_i[s]], jv[2 * s] * fs)
+        for i in range(len(zf0)):
+            zf[p, i] = z[i]
+        for i in range(len(st0)):
+            st[p, i] = sv[i]
+        for i in range(len(jl0)):
+            jl[p, i] = jv[i]
+        fin[p] = ok
+        pos[p] = ps
+
+
+def accumulator(parallel: bool) -> Callable[..., None]:
+    """The compiled metrics of a block (``cache=True``), threaded over designs or not."""
+    if parallel not in _ACCUMULATORS:
+        _ACCUMULATORS[parallel] = njit_variant(_accumulate, "_accumulate_parallel" if parallel else
+                                               "_accumulate_serial", parallel)
+    return _ACCUMULATORS[parallel]
 
 
 def kernel(parallel: bool) -> Callable[..., None]:

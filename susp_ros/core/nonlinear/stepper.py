@@ -6,8 +6,9 @@ the elements need: the correction inputs (suspension forces enter through the ac
 forces on the wheels, actuator rates on the actuator's states) and their discretisation, the static
 wheel loads (:func:`~susp_ros.core.metrics.static_wheel_loads`) and the curves per corner.
 :func:`nonlinear_response` runs an episode and hands blocks of states and forces to a callback;
-:func:`nonlinear_metrics` feeds them to :class:`~susp_ros.core.metrics.EpisodeAccumulator` (the one
-implementation of the episode metrics) and returns it with the per-wheel contact statistics.
+:func:`nonlinear_metrics` accumulates every episode metric of them in compiled form (the statistics of
+:class:`~susp_ros.core.metrics.EpisodeAccumulator`, the reference) and returns the accumulator with the
+per-wheel contact statistics.
 """
 from __future__ import annotations
 
@@ -168,7 +169,7 @@ def _control(law: ControlLaw | np.ndarray | None, P: int) -> tuple[int, np.ndarr
     if law is None:
         return 0, K, semi, Vb, Vw
     if isinstance(law, np.ndarray):
-        return 1, np.ascontiguousarray(np.broadcast_to(law, (P, 4, 16)), dtype=float), semi, Vb, Vw
+        return 1, np.ascontiguousarray(np.broadcast_to(law, (P, 4, law.shape[-1])), dtype=float), semi, Vb, Vw
     if law.K is not None:
         return 1, np.ascontiguousarray(law.K, dtype=float), semi, Vb, Vw
     if law.name != "semi_skyhook":
@@ -184,7 +185,8 @@ def nonlinear_response(car: NonlinearCar, q: np.ndarray, on_block: Callable[[int
                        x0: np.ndarray | None = None) -> Contact:
     """Run one episode on road samples ``q`` (N+1, 4) (m) at the car's plant step.
 
-    ``law``: None (passive), gains K (P, 4, 16) (``F = -K x``) or a :class:`ControlLaw` (a linear
+    ``law``: None (passive), gains K (P, 4, 16) (``F = -K x``; (P, 4, 20) ``u = -K [x; F]`` with the
+    delivered forces, a gain designed on the lag, :func:`susp_ros.core.lqr.lqr_gain`) or a :class:`ControlLaw` (a linear
     law's gain, or ``semi_skyhook`` computed in the kernel); held for ``every`` plant steps and
     clipped to +-``limit`` (N, None: none) as :class:`susp_ros.core.simulate.Controller` does.
     ``command`` (N+1, 4) or (P, N+1, 4) instead of a law: the commanded forces (N) taken at the
@@ -202,6 +204,9 @@ def nonlinear_response(car: NonlinearCar, q: np.ndarray, on_block: Callable[[int
         raise ParameterError(f"road samples must be (N+1, 4) with N >= 1, got {q.shape}")
     P = car.size
     kind, K, semi, Vb, Vw = _control(law, P)
+    if K.shape[2] not in (16, car.Phi.shape[1]):
+        raise ParameterError(f"a gain on {K.shape[2]} states needs the actuator's lag (vehicle.actuator_bandwidth_hz "
+                             "> 0): the stepper carries the delivered forces only then")
     cmd = np.zeros((1, 1, 4))
     if command is not None:
         if law is not None:
@@ -223,9 +228,10 @@ def nonlinear_response(car: NonlinearCar, q: np.ndarray, on_block: Callable[[int
     lim = np.inf if limit is None else float(limit)
     o = car
     T = _transposed(car)
+    CsT, CvT = _rows_transposed(car)
     for k0 in range(0, n1, b):
         nb = min(b, n1 - k0)
-        run(*T, o.susp_on, o.tyre_on, o.rate_on, o.Cs, o.Cv, o.iw,
+        run(*T, o.susp_on, o.tyre_on, o.rate_on, CsT, CvT, o.iw,
             o.ivw, o.wgap, float(o.model.vehicle.kt), float(o.model.vehicle.ct), *o.damper, *o.spring, o.cscale,
             o.kscale, o.stops, float(o.tau), float(o.rlim), o.nfa, kind, K, semi, Vb, Vw, cmd, int(every), lim, q, qd,
             o.substeps, o.dt, k0, nb, z, u, gprev, stat, X, F, Fc)
@@ -236,6 +242,11 @@ def nonlinear_response(car: NonlinearCar, q: np.ndarray, on_block: Callable[[int
 def _transposed(car: NonlinearCar) -> list[np.ndarray]:
     """The car's step matrices as the kernel takes them, (P, inputs, n)."""
     return [np.ascontiguousarray(a.transpose(0, 2, 1)) for a in (car.Phi, car.Bq0, car.Bq1, car.Gd, car.Bn1, car.BnS)]
+
+
+def _rows_transposed(car: NonlinearCar) -> tuple[np.ndarray, np.ndarray]:
+    """The car's travel and travel-rate rows ``Cs``, ``Cv`` as the kernel takes them, (16, 4)."""
+    return np.ascontiguousarray(car.Cs.T), np.ascontiguousarray(car.Cv.T)
 
 
 class CarStepper:
@@ -269,6 +280,7 @@ class CarStepper:
         self._fc = np.zeros((P, 4))
         self._fc_k = -1  # the sample whose element forces _fc holds
         self._T = _transposed(car)
+        self._CsT, self._CvT = _rows_transposed(car)
         self._K = np.zeros((P, 4, 16))
         self._semi = np.zeros((P, 3))
         self._V = np.zeros((4, 16))
@@ -296,10 +308,10 @@ class CarStepper:
         self.qd[k] = (self.q[k + 1] - self.q[k]) / o.dt
         self.cmd[:, k] = f_k
         v = o.model.vehicle
-        self._run(*self._T, o.susp_on, o.tyre_on, o.rate_on, o.Cs, o.Cv, o.iw, o.ivw, o.wgap, float(v.kt),
-                  float(v.ct), *o.damper, *o.spring, o.cscale, o.kscale, o.stops, float(o.tau), float(o.rlim), o.nfa,
-                  3, self._K, self._semi, self._V, self._V, self.cmd, 1, np.inf, self.q, self.qd, o.substeps, o.dt,
-                  k, 1, self.z, self.u, self.gprev, self.stat, self._X, self._F, self._Fc)
+        self._run(*self._T, o.susp_on, o.tyre_on, o.rate_on, self._CsT, self._CvT, o.iw, o.ivw, o.wgap,
+                  float(v.kt), float(v.ct), *o.damper, *o.spring, o.cscale, o.kscale, o.stops, float(o.tau),
+                  float(o.rlim), o.nfa, 3, self._K, self._semi, self._V, self._V, self.cmd, 1, np.inf, self.q,
+                  self.qd, o.substeps, o.dt, k, 1, self.z, self.u, self.gprev, self.stat, self._X, self._F, self._Fc)
         self.k = k + 1
 
     def element_forces(self) -> np.ndarray:
@@ -309,7 +321,7 @@ class CarStepper:
             return self._fc
         from .kernel import element_forces
 
-        element_forces(self.z, o.Cs, o.Cv, *o.damper, *o.spring, o.cscale, o.kscale, o.stops, self._fc)
+        element_forces(self.z, self._CsT, self._CvT, *o.damper, *o.spring, o.cscale, o.kscale, o.stops, self._fc)
         self._fc_k = self.k
         return self._fc
 
@@ -318,7 +330,8 @@ class ContactTracker:
     """The per-wheel :class:`Contact` of an episode from its gaps, block by block (states recorded elsewhere).
 
     The stepper's rule (:func:`~.kernel.contact_block`), applied to the gaps ``Z_i - Q_i - W_i / kt`` that
-    :meth:`gaps` computes as the stepper does: the ``iso_metrics`` node's contact from the plant's states.
+    :meth:`gaps` computes as the stepper does: the ``iso_metrics`` node's contact from the plant's states, and
+    (one block) :func:`~susp_ros.core.evaluate.metrics_from_states`' of a recorded episode.
     """
 
     def __init__(self, car: NonlinearCar) -> None:
@@ -365,21 +378,49 @@ def nonlinear_metrics(car: NonlinearCar, q: np.ndarray, law: ControlLaw | np.nda
                       ) -> tuple[EpisodeAccumulator, Contact]:
     """The episode's :class:`EpisodeAccumulator` (its ``result(car.model)`` gives every metric) and contact.
 
-    ``watch(k0, X, F, Fc)``, if given, also sees every block (as ``on_block`` of :func:`nonlinear_response`).
+    The statistics are those of :meth:`EpisodeAccumulator.update` fed the output rows of
+    :func:`corrected_outputs` (to rounding: a test compares them), computed block by block in the
+    compiled accumulator of :mod:`.kernel` (threaded over designs as the stepper is) and handed to the
+    accumulator with :meth:`~EpisodeAccumulator.set_totals`, as the fused linear kernel does; only
+    ``result`` may follow.  ``watch(k0, X, F, Fc)``, if given, also sees every block (as ``on_block`` of
+    :func:`nonlinear_response`).
     """
+    from .kernel import accumulator
+
     fs = 1.0 / car.dt if fs is None else fs
     Cx, Dq, Df = output_matrices(car.model)
     rows = list(NEEDED_OUTPUTS)
     Cx, Dq, Df = Cx[:, rows], Dq[:, rows], Df[:, rows]
-    acc = EpisodeAccumulator(car.size, fs)
-    frows = np.array(acc.force_rows)
+    P = car.size
+    acc = EpisodeAccumulator(P, fs)
+    Dc = Df.copy()
+    Dc[:, acc.force_rows] = 0.0  # the elements' forces act where the actuator's do, but are not its force
+    M = np.ascontiguousarray(np.concatenate([np.broadcast_to(a, (P,) + a.shape[-2:]) for a in (Cx, Dq, Df, Dc)],
+                                            axis=2), dtype=float)
+    nz = np.any(M != 0.0, axis=0)
+    ncol = nz.sum(axis=1).astype(np.int64)
+    cols = np.zeros((M.shape[1], max(int(ncol.max()), 1)), dtype=np.int64)
+    for i in range(M.shape[1]):
+        cols[i, :ncol[i]] = np.nonzero(nz[i])[0]
+    sos = tuple(np.asarray(acc.filter_sos, dtype=float).ravel().tolist())
+    zf0, st0, jl0 = (0.0,) * (4 * (len(sos) // 6)), (0.0,) * 10, (0.0,) * 4
+    nt = int(acc.window)
+    zf, st, jl = np.zeros((P, len(zf0))), np.zeros((P, 10)), np.zeros((P, 4))
+    ring, pos = np.zeros((P, 2, nt)), np.zeros(P, dtype=np.int64)
+    ymax, fin, fst = np.zeros((P, M.shape[1])), np.ones(P, dtype=np.bool_), np.zeros((P, 12))
+    run = accumulator(bool(parallel))
+    ix = [np.array(v, dtype=np.int64) for v in (acc.acc_rows, acc.jerk_rows, acc.force_rows, acc.rate_rows)]
+    qc = np.ascontiguousarray(q, dtype=float)
 
     def take(k0: int, X: np.ndarray, F: np.ndarray, Fc: np.ndarray) -> None:
-        acc.update(corrected_outputs(Cx, Dq, Df, frows, X, q[k0:k0 + X.shape[2]].T, F, Fc))
+        run(M, cols, ncol, X, qc, F, Fc, k0, X.shape[2], float(fs), nt, *ix, sos, zf0, st0, jl0, zf, st, jl, ring,
+            pos, ymax, fin, fst)
         if watch is not None:
             watch(k0, X, F, Fc)
 
     with np.errstate(over="ignore", invalid="ignore"):
         contact = nonlinear_response(car, q, take, law, every=every, limit=limit, block=block, parallel=parallel,
                                      command=command)
+    stats = np.concatenate([st[:, [5 * s + k for s in range(2)]] for k in range(4)], axis=1)
+    acc.set_totals(ymax, stats, fin, samples=qc.shape[0], force=fst)
     return acc, contact

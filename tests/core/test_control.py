@@ -55,7 +55,7 @@ def _same(a: dict, b: dict, rel: float) -> None:
 
 def _via_lqr_path(K: np.ndarray, cfg: EpisodeConfig, monkeypatch: pytest.MonkeyPatch) -> dict:
     """The evaluator's LQR path with the LQR design replaced by gain K."""
-    def gains(A, G, w, r=1.0):  # noqa: ANN001, ARG001
+    def gains(A, G, w, r=1.0, tau=0.0):  # noqa: ANN001, ARG001
         return np.broadcast_to(K, (A.shape[0], 4, 16)).copy(), [None] * A.shape[0]
     with monkeypatch.context() as m:
         m.setattr(lqr_mod, "lqr_gains", gains)  # the plan designs the LQR

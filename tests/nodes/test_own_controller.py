@@ -41,7 +41,7 @@ def test_example_pd_controller_in_place_of_the_controller(tmp_path, monkeypatch)
     K = np.zeros((4, 16))
     K[:, 2], K[:, 3] = kp, kd
 
-    def gains(A, G, w, r=1.0):  # noqa: ANN001, ARG001
+    def gains(A, G, w, r=1.0, tau=0.0):  # noqa: ANN001, ARG001
         return np.broadcast_to(K, (A.shape[0], 4, 16)).copy(), [None] * A.shape[0]
     monkeypatch.setattr(plan_mod.lqr_mod, "lqr_gains", gains)  # the plan designs every LQR
     batch = evaluate_one(DESIGN, EpisodeConfig(mode="active", duration=2.0))

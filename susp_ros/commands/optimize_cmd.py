@@ -88,8 +88,8 @@ def optimize(  # noqa: C901 - the command's steps in order: every check before a
     ``budget`` None is the paper's (:data:`~susp_ros.optim.runner.DEFAULT_BUDGET`, 2000);
     ``bounds`` overrides the Table 2 bounds of some design variables; ``road`` (``road.type``,
     ``road.<type>.<key>``) replaces the paper's road on the evaluators (batch) or the road_profile nodes (graph).
-    ``car`` (``vehicle.<option>`` values, :mod:`~susp_ros.core.nonlinear`) puts the nonlinear car's elements on
-    the evaluators (batch back-end only: the graph's plant does not step them yet).
+    ``car`` (``vehicle.<option>`` values, :mod:`~susp_ros.core.nonlinear`; curve paths absolute) puts the nonlinear
+    car's elements on the evaluators (batch) or the plant of every graph (graph back-end, in its parameter file).
     ``evaluators=0`` (batch back-end) starts no evaluator: the optimizer discovers the evaluator nodes
     of this process's ROS domain whose fully qualified name matches ``evaluator_pattern`` and waits for
     ``min_evaluators`` of them.  ``graphs=N`` (graph back-end) starts N graphs in namespaces /g0 ... and
@@ -116,9 +116,7 @@ def optimize(  # noqa: C901 - the command's steps in order: every check before a
     require("duration", duration)
     if car:
         from ..core.nonlinear import car_options_from_mapping
-        if not car_options_from_mapping(car).linear and backend != "batch":  # a bad option raises here too
-            raise ConfigError("--car-option: the graph back-end's plant does not step the nonlinear car yet; "
-                              "use --backend batch")
+        car_options_from_mapping(car)  # a bad option (or a rate limit without a bandwidth) raises here
     for name, value, least in (("seed", seed, 0), ("pop_size", pop_size, 0), ("evaluators", evaluators, 0),
                                ("min_evaluators", min_evaluators, 1), ("graphs", graphs, 1)):
         if isinstance(value, bool) or not isinstance(value, int) or value < least:
@@ -158,7 +156,7 @@ def optimize(  # noqa: C901 - the command's steps in order: every check before a
     from ..rosenv import pick_domain_id
     domain = None if (rclpy.ok() or discover) else pick_domain_id()
     namespaces = [f"/g{i}" for i in range(graphs)] if backend == "graph" and graphs > 1 else [""]
-    road_files = [_road_file(road, logs / "road.yaml")] if road and backend == "graph" else []
+    road_files = [_graph_file(road, car, logs / "episode.yaml")] if (road or car) and backend == "graph" else []
     g = Graph(log_dir=logs / namespaces[0].strip("/") if namespaces[0] else logs, nodes=nodes, domain_id=domain,
               namespace=namespaces[0], params_files=road_files)
     more = [Graph(log_dir=logs / ns.strip("/"), nodes=nodes, domain_id=int(g.env["ROS_DOMAIN_ID"]), namespace=ns,
@@ -234,11 +232,14 @@ def _road_overrides(road: dict[str, Any] | None) -> list[str]:
     return out
 
 
-def _road_file(road: dict[str, Any], path: Path) -> Path:
-    """A parameter file giving ``road`` to the road_profile node of every graph (``/**/road_profile``)."""
+def _graph_file(road: dict[str, Any] | None, car: dict[str, Any] | None, path: Path) -> Path:
+    """A parameter file giving ``road`` to the road_profile node and the car's elements ``car`` (``vehicle.<option>``,
+    curve paths absolute) to the plant of every graph (``/**/road_profile``, ``/**/plant``)."""
     import yaml
 
-    path.write_text(yaml.safe_dump({"/**/road_profile": {"ros__parameters": dict(road)}}, sort_keys=False))
+    data = {f"/**/{node}": {"ros__parameters": dict(values)}
+            for node, values in (("road_profile", road), ("plant", car)) if values}
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
     return path
 
 

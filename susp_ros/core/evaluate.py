@@ -24,6 +24,7 @@ from .metrics import (
     METRIC_KEYS,
     NEEDED_OUTPUTS,
     EpisodeAccumulator,
+    Limits,
 )
 from .model import outputs
 from .nonlinear import corrected_outputs, nonlinear_metrics, nonlinear_response
@@ -39,7 +40,7 @@ __all__ = ["MODES", "METHODS", "EpisodeConfig", "EpisodePlan", "BatchResult", "e
 RESULT_KEYS: tuple[str, ...] = METRIC_KEYS + CORNER_KEYS + ("g", "objective", "feasible")
 #: the per-wheel contact keys of a simulated episode's result (:class:`~susp_ros.core.nonlinear.Contact`)
 CONTACT_RESULT_KEYS: tuple[str, ...] = ("time_airborne", "liftoffs", "gap_max", "first_liftoff_t")
-#: the keys a simulated episode's result has beyond :data:`RESULT_KEYS` (not :func:`metrics_from_states`'s)
+#: the keys a simulated or recorded episode's result has beyond :data:`RESULT_KEYS` (not a spectral one's)
 EPISODE_KEYS: tuple[str, ...] = (*CONTACT_RESULT_KEYS, "travel_beyond_stops", "validity")
 
 
@@ -580,33 +581,89 @@ def time_histories(design: Design, cfg: EpisodeConfig | None = None) -> tuple[np
 __all__ += ["time_histories"]
 
 
+class RecordedEpisode:
+    """Every metric of one episode from its samples, block by block as they come: the states, road elevations,
+    delivered actuator forces and suspension elements' forces a plant recorded.
+
+    The one implementation of a recorded episode's result: the ``iso_metrics`` node feeds it the
+    ``/vehicle_state`` samples as they arrive, :func:`metrics_from_states` (``susp bag metrics``) a whole
+    recording.  The outputs are the batch evaluator's (the linear output equation, or with an element of the
+    car on :func:`~susp_ros.core.nonlinear.corrected_outputs`), the metrics its
+    :class:`~susp_ros.core.metrics.EpisodeAccumulator`'s, and the contact, the travel beyond the stops and the
+    validity lines those of :class:`EpisodeWatch` with the contact rule applied to the states
+    (:class:`~susp_ros.core.nonlinear.ContactTracker`).
+
+    Parameters
+    ----------
+    plan : the plant's plan of one design (:meth:`EpisodePlan.for_plant`, the car's options with it)
+    limits : constraint limits (default the plan's)
+    """
+
+    def __init__(self, plan: EpisodePlan, limits: Limits | None = None) -> None:
+        if plan.size != 1:
+            raise ParameterError(f"a recorded episode is one design's, the plan has {plan.size}")
+        self.plan = plan
+        self.limits = plan.limits if limits is None else limits
+        self._cx, self._dq, self._df = plan.output_rows(NEEDED_OUTPUTS)
+        self.acc = EpisodeAccumulator(1, plan.fs)
+        self._frows = np.array(self.acc.force_rows)
+        self.watch = EpisodeWatch(plan, track_contact=True)
+        self.samples = 0
+
+    def update(self, x: np.ndarray, q: np.ndarray, f: np.ndarray, fc: np.ndarray | None = None) -> None:
+        """The next ``nb`` samples in order: states ``x`` (nb, 16), road ``q`` (nb, 4) (m), the delivered
+        actuator forces ``f`` (nb, 4) and the elements' forces ``fc`` (nb, 4) (N; None: zero, the linear car)."""
+        x, q, f = (np.asarray(a, dtype=float) for a in (x, q, f))
+        X, F = x.T[None], f.T[None]
+        Fc = np.zeros_like(F) if fc is None else np.asarray(fc, dtype=float).T[None]
+        if self.plan.options.linear:  # the linear car's output equation, as the batch evaluator's modal paths
+            y = outputs(self._cx[0], self._dq[0], self._df[0], X[0], q.T, F[0])[None]
+        else:  # with the suspension elements' forces, as the nonlinear car's stepper
+            y = corrected_outputs(self._cx, self._dq, self._df, self._frows, X, q.T, F, Fc)
+        self.acc.update(y)
+        with np.errstate(over="ignore", invalid="ignore"):
+            self.watch.stream(self.samples, X, q, F, Fc)
+        self.samples += x.shape[0]
+
+    def running(self) -> dict[str, np.ndarray]:
+        """The running values of the samples so far (:meth:`~susp_ros.core.metrics.EpisodeAccumulator.running`)."""
+        return self.acc.running()
+
+    def result(self) -> DesignResult:
+        """Every metric of the samples given (the episode's end): the ``susp eval --json`` keys but ``controller``
+        (the forces are recorded; which law produced them is not known here), contact and validity included."""
+        with np.errstate(over="ignore", invalid="ignore"):
+            res = self.acc.result(self.plan.model, self.limits)
+            self.watch.end()
+            res.update(self.watch.results(res, res["ok"]))
+        br = BatchResult(designs=self.plan.model.designs, mode=self.plan.mode, metrics=res,
+                         errors=[None if bool(res["ok"][0]) else "response diverged or is not finite"])
+        return br.one(0)
+
+
 def metrics_from_states(design: Design, cfg: EpisodeConfig, x: np.ndarray, q: np.ndarray,
-                        f: np.ndarray) -> DesignResult:
-    """Recompute every metric of one episode from its recorded samples.
+                        f: np.ndarray, fc: np.ndarray | None = None) -> DesignResult:
+    """Recompute every metric of one episode from its recorded samples (:class:`RecordedEpisode`).
 
     Parameters
     ----------
     design : Design simulated
-    cfg : EpisodeConfig (vehicle, fs, mode, limits are used)
-    x : (N+1, 16) states at t_k;  q : (N+1, 4) road elevations (m);  f : (N+1, 4) forces (N)
+    cfg : EpisodeConfig (vehicle, fs, mode, limits and the car's options are used)
+    x : (N+1, 16) states at t_k;  q : (N+1, 4) road elevations (m);  f : (N+1, 4) delivered forces (N)
+    fc : (N+1, 4) the suspension elements' forces at t_k (N); needed when a curve or a stop is on
 
     Returns
     -------
     dict with the ``susp eval --json`` keys but ``controller`` (the forces are recorded; which
-    law produced them is not known here).
+    law produced them is not known here), the contact and validity keys included.
     """
     plan = EpisodePlan.build(cfg.vehicle, [design], mode=cfg.mode, law=None, fs=cfg.fs, duration=cfg.duration,
-                             limits=cfg.limits)  # the recorded forces stand for the law
-    Cx, Dq, Df = plan.output_rows(NEEDED_OUTPUTS)
-    x, q, f = (np.asarray(a, dtype=float) for a in (x, q, f))
-    Y = outputs(Cx[0], Dq[0], Df[0], x.T, q.T, f.T)
-    acc = EpisodeAccumulator(1, cfg.fs)
-    acc.update(Y[None])
-    with np.errstate(over="ignore", invalid="ignore"):
-        res = acc.result(plan.model, cfg.limits)
-    br = BatchResult(designs=plan.model.designs, mode=cfg.mode, metrics=res,
-                     errors=[None if bool(res["ok"][0]) else "response diverged or is not finite"])
-    return br.one(0)
+                             limits=cfg.limits, options=cfg.options)  # the recorded forces stand for the law
+    if fc is None and (plan.options.has_stops or plan.options.has_curves):
+        raise ParameterError("the car has curves or stops: give the elements' recorded forces (fc)")
+    rec = RecordedEpisode(plan)
+    rec.update(x, q, f, fc)
+    return rec.result()
 
 
-__all__ += ["metrics_from_states"]
+__all__ += ["metrics_from_states", "RecordedEpisode"]

@@ -12,11 +12,12 @@ reset request), the complete ``/episode_result``.  The vehicle and the design
 come from the reset request (the plant owns them); this node's own parameters
 are only the penalty factor and its reporting settings.
 
-With an element of the nonlinear car on (the request's ``car``), the outputs are the corrected ones
-(:func:`~susp_ros.core.nonlinear.corrected_outputs`, with the ``element_force`` of each state), as the
-batch evaluator computes them; every episode's result has the per-wheel contact, the travel beyond
-the stops and the validity lines of :class:`~susp_ros.core.evaluate.EpisodeWatch`, computed from the
-states as they come.
+The samples go to the core's :class:`~susp_ros.core.evaluate.RecordedEpisode` (what ``susp bag metrics``
+computes from a bag): with an element of the nonlinear car on (the request's ``car``), the outputs are the
+corrected ones (:func:`~susp_ros.core.nonlinear.corrected_outputs`, with the ``element_force`` of each
+state), as the batch evaluator computes them; every episode's result has the per-wheel contact, the
+travel beyond the stops and the validity lines of :class:`~susp_ros.core.evaluate.EpisodeWatch`, computed
+from the states as they come, and the request's ``car`` (the bag's record of the elements).
 """
 from __future__ import annotations
 
@@ -25,11 +26,9 @@ import scipy.signal  # noqa: F401 - every episode filters (ISO 2631 sosfilt): lo
 from susp_interfaces.msg import EpisodeProgress, EpisodeResult, VehicleState
 from susp_interfaces.srv import ResetEpisode
 
-from ..core.evaluate import BatchResult, EpisodeWatch
+from ..core.evaluate import RecordedEpisode
 from ..core.iso2631 import comfort_label
-from ..core.metrics import NEEDED_OUTPUTS, EpisodeAccumulator, Limits
-from ..core.model import outputs
-from ..core.nonlinear import corrected_outputs
+from ..core.metrics import Limits
 from ..core.plan import EpisodePlan
 from ..dds import flush, wait_matched
 from ..errors import SuspError
@@ -68,24 +67,18 @@ class IsoMetricsNode(SuspNode):
             self._design = design_from_msg(req.design)
             plan = EpisodePlan.for_plant(vehicle_from_msg(req.vehicle), self._design, req.mode,
                                          float(req.plant_rate), float(req.duration),
+                                         limits=Limits(alpha=float(self.get_parameter("alpha").value)),
                                          options=options_from_msg(req.car))
-            watch = EpisodeWatch(plan, track_contact=True)
+            rec = RecordedEpisode(plan)
         except SuspError as exc:
             resp.success, resp.message = False, str(exc)
             self._episode = None
             return resp
-        self._model = plan.model
-        self._watch = watch
-        self._linear = plan.options.linear
-        self._cx, self._dq, self._df = plan.output_rows(NEEDED_OUTPUTS)
+        self._rec = rec
+        self._car = req.car  # the elements, with the result (a bag's record of them)
         self._fs = float(req.plant_rate)
         self._n_steps = int(round(float(req.duration) * self._fs))
         self._duration = float(req.duration)
-        self._mode = req.mode
-        self._limits = Limits(alpha=float(self.get_parameter("alpha").value))
-        self._acc = EpisodeAccumulator(1, self._fs)
-        self._frows = np.array(self._acc.force_rows)
-        self._k0 = 0  # the first sample of the buffer
         self._block = int(self.get_parameter("block").value)
         self._progress_every = max(1, int(round(float(self.get_parameter("progress_period").value) * self._fs)))
         self._buf: list[np.ndarray] = []
@@ -125,19 +118,11 @@ class IsoMetricsNode(SuspNode):
             return
         a = np.array(self._buf)
         self._buf = []
-        X, q, F, Fc = a[:, :16].T[None], a[:, 16:20], a[:, 20:24].T[None], a[:, 24:28].T[None]
-        if self._linear:  # the linear car's output equation, as the batch evaluator's modal paths
-            y = outputs(self._cx[0], self._dq[0], self._df[0], X[0], q.T, F[0])[None]
-        else:  # with the suspension elements' forces, as the nonlinear car's stepper
-            y = corrected_outputs(self._cx, self._dq, self._df, self._frows, X, q.T, F, Fc)
-        self._acc.update(y)
-        with np.errstate(over="ignore", invalid="ignore"):
-            self._watch.stream(self._k0, X, q, F, Fc)
-        self._k0 += a.shape[0]
+        self._rec.update(a[:, :16], a[:, 16:20], a[:, 20:24], a[:, 24:28])
 
     def _publish_progress(self, msg: VehicleState) -> None:
         self._flush()
-        r = self._acc.running()
+        r = self._rec.running()
         p = EpisodeProgress()
         p.header.stamp = msg.header.stamp
         p.episode_id = msg.episode_id
@@ -151,16 +136,10 @@ class IsoMetricsNode(SuspNode):
 
     def _finish(self, msg: VehicleState) -> None:
         self._flush()
-        with np.errstate(over="ignore", invalid="ignore"):
-            res = self._acc.result(self._model, self._limits)
-            self._watch.end()
-            res.update(self._watch.results(res, res["ok"]))
-        ok = bool(res["ok"][0])
-        br = BatchResult(designs=self._model.designs, mode=self._mode, metrics=res,
-                         errors=[None if ok else "response diverged or is not finite"])
-        r = br.one(0)
+        r = self._rec.result()
         out = result_to_msg(r, self._episode or 0, msg.step / self._fs, self._duration, msg.step)
         out.header.stamp = stamp(msg.step / self._fs)
+        out.car = self._car
         self._pub_result.publish(out)
         # a recorder or echo gets the progress and the result even if this node is stopped right after
         flush(self, [(self._pub_result, TOPIC_RESULT), (self._pub_progress, TOPIC_PROGRESS)],

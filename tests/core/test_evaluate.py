@@ -243,8 +243,47 @@ def test_metrics_from_states_equals_evaluate_one(kw):
     ref = evaluate_one(d, cfg)
     assert_metrics_close(again, ref, 1e-9)
     assert again["feasible"] == ref["feasible"]
-    # recorded forces: the law is not known there; contact and validity are the simulated episode's
-    assert set(again) == set(ref) - {"controller", *EPISODE_KEYS}
+    # recorded forces: the law is not known there; contact and validity are the simulated episode's (issue 19)
+    assert set(again) == set(ref) - {"controller"}
+    for k in EPISODE_KEYS:
+        assert again[k] == ref[k], k
+
+
+def test_metrics_from_states_of_the_nonlinear_car_equal_evaluate_one():
+    """Every element on, an LQR held for two plant steps and clipped: the metrics of the recorded states, delivered
+    forces and elements' forces (what a bag holds) are the batch evaluator's, contact and validity included; the
+    same states read as the linear car's are not (the oracle can fail)."""
+    from susp_ros.core.nonlinear import CarOptions, load_curve, nonlinear_response
+    from susp_ros.core.plan import EpisodePlan
+    from susp_ros.core.road import Bump, sample_road
+
+    curve = load_curve(Path(__file__).resolve().parents[2] / "config" / "damper_asymmetric.csv")
+    opts = CarOptions(tyre_liftoff=True, bump_stop_clearance_front=0.02, bump_stop_k_front=5e4,
+                      bump_stop_k3_front=1e8, rebound_stop_clearance_rear=0.03, rebound_stop_k_rear=5e4,
+                      damper_curve_front=curve, damper_curve_rear=curve, actuator_bandwidth_hz=15.0,
+                      actuator_rate_limit=2e5)
+    cfg = EpisodeConfig(mode="active", duration=1.0, road=Bump(height=0.12, length=0.5, start_time=0.1),
+                        options=opts, controller_rate=500.0, force_limit=2500.0)
+    d = PAPER_DESIGNS["paper-ga-active"]
+    plan = EpisodePlan.from_config(cfg, [d])
+    _, q, _ = sample_road(cfg.the_road, cfg.duration, cfg.fs)
+    xs, fs, fcs = [], [], []
+    nonlinear_response(plan.car, q, lambda k0, X, F, Fc: (xs.append(X[0].T.copy()), fs.append(F[0].T.copy()),
+                                                         fcs.append(Fc[0].T.copy())),
+                       plan.K, every=plan.every, limit=plan.force_limit)
+    x, f, fc = (np.concatenate(a) for a in (xs, fs, fcs))
+    again = metrics_from_states(d, cfg, x, q, f, fc)
+    ref = evaluate_one(d, cfg)
+    assert sum(ref["liftoffs"]) > 0 and max(ref["travel_beyond_stops"]) > 0, "the road is too gentle"
+    assert_metrics_close(again, ref, 1e-9)
+    for k in EPISODE_KEYS:
+        np.testing.assert_allclose(np.array(again[k], dtype=float), np.array(ref[k], dtype=float), rtol=1e-9,
+                                   err_msg=k)
+    assert again["validity"] == ref["validity"] and again["objective"] == pytest.approx(ref["objective"], rel=1e-9)
+    lin = metrics_from_states(d, EpisodeConfig(mode="active", duration=1.0), x, q, f)
+    assert abs(lin["body_acc_max"] - ref["body_acc_max"]) > 1e-6 * ref["body_acc_max"]
+    with pytest.raises(ParameterError, match="elements' recorded forces"):
+        metrics_from_states(d, cfg, x, q, f)
 
 
 def test_time_history_outputs_are_consistent():

@@ -1,15 +1,16 @@
 # The nonlinear car's elements (susp_ros/core/nonlinear/options.py: CarOptions; the plant's vehicle.*
 # option parameters). Every one off (false, zero stiffnesses, no curve points, zero bandwidth) is the
-# linear car. Axles: front (wheels 1, 3), rear (wheels 2, 4).
+# linear car. Axles: front (wheels 1, 3), rear (wheels 2, 4). The defaults are CarOptions()'s (a test keeps
+# them equal): a message nobody filled in is the linear car with the default stop clearances.
 bool tyre_liftoff                     # unilateral tyre: it pushes, never pulls (-)
-float64 bump_stop_clearance_front     # travel in bump from the static ride height before the stop (m)
-float64 bump_stop_clearance_rear      # (m)
+float64 bump_stop_clearance_front 0.08    # travel in bump from the static ride height before the stop (m)
+float64 bump_stop_clearance_rear 0.08 # (m)
 float64 bump_stop_k_front             # bump stop linear stiffness, 0 with k3 = 0: no stop (N/m)
 float64 bump_stop_k_rear              # (N/m)
 float64 bump_stop_k3_front            # bump stop cubic (progressive) stiffness (N/m^3)
 float64 bump_stop_k3_rear             # (N/m^3)
-float64 rebound_stop_clearance_front  # travel in rebound from the static ride height before the stop (m)
-float64 rebound_stop_clearance_rear   # (m)
+float64 rebound_stop_clearance_front 0.1  # travel in rebound from the static ride height before the stop (m)
+float64 rebound_stop_clearance_rear 0.1   # (m)
 float64 rebound_stop_k_front          # rebound stop linear stiffness (N/m)
 float64 rebound_stop_k_rear           # (N/m)
 float64 rebound_stop_k3_front         # rebound stop cubic stiffness (N/m^3)

@@ -9,6 +9,7 @@ string mode                     # "passive" or "active"
 float64 duration                # simulated duration (s)
 uint64 steps                    # number of plant steps integrated (-)
 Design design                   # the design that was simulated
+CarOptions car                  # the nonlinear car's elements that were simulated (the reset's; all off: the linear car)
 
 float64 seat_wrms               # ISO 2631-1 Wk-weighted RMS seat acceleration (m/s^2)
 float64 body_wrms               # Wk-weighted RMS sprung-mass acceleration at the CG (m/s^2)

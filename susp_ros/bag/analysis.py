@@ -2,10 +2,12 @@
 
 :func:`load_states` decodes an episode's ``/vehicle_state`` messages into
 the arrays ``metrics_from_states`` takes (``x`` from the ``x`` field, ``q``
-from ``road_elevation``, ``f`` from ``actuator_force``) and into the output
-signals of :data:`susp_ros.core.model.OUTPUT_NAMES` (for
+from ``road_elevation``, ``f`` from ``actuator_force``, ``fc`` from
+``element_force``) and into the output signals of
+:data:`susp_ros.core.model.OUTPUT_NAMES` (for
 ``susp_ros.plots.plot_time_histories``).  :func:`bag_metrics` recomputes an
-episode's metrics with the core from its bag.
+episode's metrics with the core from its bag, with the car's elements the bag's
+trial record says the episode simulated.
 """
 from __future__ import annotations
 
@@ -51,7 +53,8 @@ class EpisodeStates:
         episode_id: Episode id.
         t: (N,) sim times (s).
         steps: (N,) plant step indices.
-        x: (N, 16) states;  q: (N, 4) road elevations (m);  f: (N, 4) actuator forces (N).
+        x: (N, 16) states;  q: (N, 4) road elevations (m);  f: (N, 4) actuator forces (N);
+        fc: (N, 4) the nonlinear suspension elements' forces (N; zero for the linear car).
         signals: OUTPUT_NAMES signal -> (N,) array, as recorded.
     """
 
@@ -62,6 +65,7 @@ class EpisodeStates:
     q: np.ndarray
     f: np.ndarray
     signals: dict[str, np.ndarray]
+    fc: np.ndarray | None = None
 
     @property
     def fs(self) -> float:
@@ -144,7 +148,8 @@ def load_states(reader: BagReader, *, episode: int | None = None, topic: str = S
             signals[f"{prefix}_{i + 1}"] = arr[:, i]
     q = np.stack([signals[f"road_{i}"] for i in range(1, 5)], axis=1)
     f = np.stack([signals[f"force_{i}"] for i in range(1, 5)], axis=1)
-    return EpisodeStates(episode_id=eid, t=t, steps=steps, x=x, q=q, f=f, signals=signals)
+    fc = np.array([np.asarray(getattr(m, "element_force", np.zeros(4)), dtype=float) for m in ordered])
+    return EpisodeStates(episode_id=eid, t=t, steps=steps, x=x, q=q, f=f, signals=signals, fc=fc)
 
 
 def select_trial(reader: BagReader, episode_id: int) -> dict[str, Any] | None:
@@ -159,7 +164,10 @@ def bag_metrics(path: str | os.PathLike[str], *, episode: int | None = None, des
 
     Design and mode come from the bag's trial record unless given; the sample
     rate from the stamps; vehicle, road and limits from the record's
-    ``params`` and ``params_files`` (defaults otherwise).
+    ``params`` and ``params_files`` (defaults otherwise); the nonlinear car's
+    elements from the record's ``car`` (the episode result's: the bag's own
+    record, whatever the files say), or in a bag without it from the
+    ``vehicle.<option>`` keys of its ``params`` (every element off otherwise).
 
     Returns:
         The ``susp eval --json`` dict (plus ``design_name``).
@@ -170,7 +178,9 @@ def bag_metrics(path: str | os.PathLike[str], *, episode: int | None = None, des
     """
     from ..config import episode_config_from_flat
     from ..core.evaluate import metrics_from_states
+    from ..core.nonlinear import car_options_from_mapping, car_options_from_record
     from ..core.params import Design, load_design, load_params_file
+    from ..errors import SuspError
 
     with BagReader(path) as reader:
         st = load_states(reader, episode=episode)
@@ -200,6 +210,13 @@ def bag_metrics(path: str | os.PathLike[str], *, episode: int | None = None, des
     except ValueError as exc:
         raise BagError(f"bag {where}: episode {st.episode_id}: cannot tell the sample rate ({exc})") from None
     duration = (st.t.size - 1) / fs
+    try:
+        car = trial.get("car")
+        options = car_options_from_record(car) if isinstance(car, dict) else \
+            car_options_from_mapping(dict(trial.get("params") or {}))
+    except SuspError as exc:
+        raise BagError(f"bag {where}: episode {st.episode_id}: the car's elements recorded cannot be used "
+                       f"({exc})") from None
     cfg = episode_config_from_flat({k: v for k, v in flat.items() if not k.startswith("design.")},
-                                   mode=mode, fs=fs, controller_rate=fs, duration=duration)
-    return {**metrics_from_states(des, cfg, st.x, st.q, st.f), "design_name": label}
+                                   mode=mode, fs=fs, controller_rate=fs, duration=duration, options=options)
+    return {**metrics_from_states(des, cfg, st.x, st.q, st.f, st.fc), "design_name": label}

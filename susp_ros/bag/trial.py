@@ -13,6 +13,9 @@ values are JSON:
 ``design``      ``{"kp": .., "cp": .., "kf": .., "cf": .., "kr": .., "cr": ..}``
 ``metrics``     every metric of the result under the ``susp eval --json`` keys
 ``objective``   penalised objective;  ``feasible``: bool
+``car``         the nonlinear car's elements the episode simulated, the result's ``car`` (a
+                ``susp_interfaces/msg/CarOptions`` as a mapping, a curve with its points; every
+                element off: the linear car); absent in bags recorded before results carried it
 ``params``      optional: flat ``vehicle.* road.* lqr.*`` parameters of the episode
 """
 from __future__ import annotations
@@ -25,7 +28,7 @@ from typing import Any
 __all__ = ["TRIAL_FORMAT", "message_to_dict", "trial_from_result"]
 
 TRIAL_FORMAT = "susp_trial/1"
-_NOT_METRICS = ("header", "episode_id", "success", "message", "duration", "steps")
+_NOT_METRICS = ("header", "episode_id", "success", "message", "duration", "steps", "car")
 
 
 def _value(v: Any) -> Any:
@@ -88,6 +91,8 @@ def trial_from_result(result: Any, params: Mapping[str, Any] | None = None) -> d
         "objective": _json(objective),
         "feasible": _json(bool(d.get("feasible", False))),
     }
+    if isinstance(d.get("car"), dict):
+        rec["car"] = _json(d["car"])
     if params:
         rec["params"] = _json(dict(params))
     return rec

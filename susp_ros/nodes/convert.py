@@ -17,7 +17,7 @@ from susp_interfaces.msg import Vehicle as VehicleMsg
 from ..core.evaluate import CONTACT_RESULT_KEYS
 from ..core.metrics import CORNER_KEYS, G_COUNT, METRIC_KEYS
 from ..core.model import OUT
-from ..core.nonlinear import CarOptions, Curve
+from ..core.nonlinear import CarOptions, car_options_from_record
 from ..core.params import DESIGN_NAMES, Design, Vehicle, out_of_bounds
 
 __all__ = ["design_to_msg", "design_from_msg", "vehicle_to_msg", "vehicle_from_msg", "options_to_msg",
@@ -66,15 +66,7 @@ def options_to_msg(o: CarOptions) -> CarOptionsMsg:
 
 def options_from_msg(m: CarOptionsMsg) -> CarOptions:
     """The elements of a reset request (raises ParameterError or ConfigError naming a bad value)."""
-    kw: dict[str, Any] = {}
-    for f in dataclasses.fields(CarOptions):
-        v = getattr(m, f.name)
-        if f.name.endswith(("_curve_front", "_curve_rear")):
-            kw[f.name] = Curve(tuple(float(a) for a in v.x), tuple(float(b) for b in v.y),
-                               source=v.source or "<points>") if len(v.x) else None
-        else:
-            kw[f.name] = bool(v) if f.name == "tyre_liftoff" else float(v)
-    return CarOptions(**kw)
+    return car_options_from_record({f.name: getattr(m, f.name) for f in dataclasses.fields(CarOptions)})
 
 
 def result_to_msg(r: Mapping[str, Any], episode_id: int, t_end: float, duration: float, steps: int) -> EpisodeResult:

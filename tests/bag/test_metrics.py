@@ -86,8 +86,9 @@ def test_bag_metrics_equal_core(episode_bag: Path) -> None:
     got = bag_metrics(episode_bag)
     assert got.pop("design_name") == episode_bag.name
     _close(got, from_states)
-    for k in ("error", "design_name", *EPISODE_KEYS):  # contact and validity: the batch evaluator's only (issue 19)
+    for k in ("error", "design_name"):  # contact and validity compared too (issue 19: one rule, in the core)
         batch.pop(k, None)
+    assert set(EPISODE_KEYS) <= set(got)
     _close({k: got[k] for k in batch if k != "error"}, {k: batch[k] for k in batch if k != "error"})
 
 

@@ -15,6 +15,7 @@ from .options import (
     CarOptions,
     Curve,
     car_options_from_mapping,
+    car_options_from_record,
     linear_curve,
     load_curve,
     option_reason,
@@ -29,6 +30,7 @@ from .stepper import (
     nonlinear_response,
 )
 
-__all__ = ["AXLES", "OPTION_KEYS", "CarOptions", "Curve", "car_options_from_mapping", "linear_curve", "load_curve",
+__all__ = ["AXLES", "OPTION_KEYS", "CarOptions", "Curve", "car_options_from_mapping", "car_options_from_record",
+           "linear_curve", "load_curve",
            "option_reason", "CarStepper", "Contact", "ContactTracker", "NonlinearCar", "corrected_outputs",
            "nonlinear_metrics", "nonlinear_response"]

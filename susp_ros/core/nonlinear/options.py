@@ -52,7 +52,7 @@ from ...errors import ConfigError, ParameterError
 from ..rules import require
 
 __all__ = ["AXLES", "CORNER_AXLE", "Curve", "CarOptions", "load_curve", "linear_curve", "car_options_from_mapping",
-           "OPTION_KEYS", "option_reason"]
+           "car_options_from_record", "OPTION_KEYS", "option_reason"]
 
 AXLES: tuple[str, str] = ("front", "rear")
 #: axle of each corner, in the model's corner order FL, RL, FR, RR
@@ -259,6 +259,32 @@ def car_options_from_mapping(flat: Mapping[str, Any], *, base: str | Path | None
             if name.endswith(("_curve_front", "_curve_rear")) and isinstance(v, str) and v and base is not None:
                 v = str(Path(base) / v)
             kw[name] = v
+    return CarOptions(**kw)
+
+
+def car_options_from_record(values: Mapping[str, Any]) -> CarOptions:
+    """:class:`CarOptions` of a record of every field, as the ``susp_interfaces/msg/CarOptions`` message carries
+    them (a reset request's ``car``, an episode result's, its JSON in a bag): field name -> value, a curve as its
+    points (``x``, ``y`` and ``source``, attributes or keys; no points: the linear element).
+
+    Raises
+    ------
+    ParameterError, ConfigError
+        A field missing or a value the options refuse (naming it).
+    """
+    kw: dict[str, Any] = {}
+    for f in fields(CarOptions):
+        if f.name not in values:
+            raise ParameterError(f"the car's record has no {f.name!r}")
+        v = values[f.name]
+        if f.name.endswith(("_curve_front", "_curve_rear")):
+            def part(key: str, v: Any = v) -> Any:
+                return v[key] if isinstance(v, Mapping) else getattr(v, key)
+            xs = tuple(float(a) for a in part("x"))
+            kw[f.name] = Curve(xs, tuple(float(b) for b in part("y")), source=part("source") or "<points>") \
+                if xs else None
+        else:
+            kw[f.name] = bool(v) if f.name == "tyre_liftoff" else float(v)
     return CarOptions(**kw)
 
 

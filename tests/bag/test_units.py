@@ -34,6 +34,8 @@ def test_definition_is_rosbag2_concatenation() -> None:
     expected = (_msg_file("susp_interfaces/msg/EpisodeResult")
                 + "\n" + DELIMITER + "MSG: std_msgs/Header\n" + _msg_file("std_msgs/msg/Header")
                 + "\n" + DELIMITER + "MSG: builtin_interfaces/Time\n" + _msg_file("builtin_interfaces/msg/Time")
+                + "\n" + DELIMITER + "MSG: susp_interfaces/CarOptions\n" + _msg_file("susp_interfaces/msg/CarOptions")
+                + "\n" + DELIMITER + "MSG: susp_interfaces/Curve\n" + _msg_file("susp_interfaces/msg/Curve")
                 + "\n" + DELIMITER + "MSG: susp_interfaces/Design\n" + _msg_file("susp_interfaces/msg/Design"))
     assert d.encoding == "ros2msg"
     assert d.text == expected

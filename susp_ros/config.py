@@ -17,7 +17,7 @@ if TYPE_CHECKING:  # core.evaluate (the batch evaluator) is imported where an Ep
 
 __all__ = ["add_episode_arguments", "episode_config_from_args", "episode_config_from_flat", "config_dir",
            "road_from_flat", "add_controller_arguments", "controller_from_args", "add_road_arguments", "road_flat",
-           "road_flags_given"]
+           "road_flags_given", "evaluator_episode_config"]
 
 
 def config_dir() -> Path:
@@ -149,6 +149,24 @@ def episode_config_from_flat(flat: dict[str, Any], **kw: Any) -> EpisodeConfig:
         raise ConfigError(f"unknown parameter 'lqr.{other[0]}'; valid: lqr.r, "
                           + ", ".join("lqr.log_weight." + g for g in WEIGHT_GROUPS))
     return EpisodeConfig(vehicle=vehicle, road=road, lqr_log_weights=tuple(log_weights(groups)), lqr_r=r, **kw)
+
+
+def evaluator_episode_config(p: Mapping[str, Any] | None = None, mode: str = "passive",
+                             controller: str = "lqr") -> EpisodeConfig:
+    """The episode of an ``evaluator`` node whose parameters are ``p`` (the table's defaults updated with
+    ``p``): its ``vehicle.*``, ``road.*``, ``lqr.*`` read as a parameter file's, its node-level settings
+    (duration, rate, controller_rate, force_limit, alpha) as the flags.  The node and ``susp optimize
+    --dask`` (which evaluates without evaluator nodes) build their episode here."""
+    from .core.control import force_limit
+    from .core.metrics import Limits
+    from .parameters import node_specs
+
+    flat = {s.name: s.default for s in node_specs("evaluator")}
+    flat.update(p or {})
+    return episode_config_from_flat(flat, duration=float(flat["duration"]), fs=float(flat["rate"]), mode=mode,
+                                    controller=controller or "lqr", controller_rate=float(flat["controller_rate"]),
+                                    force_limit=force_limit(flat["force_limit"]),
+                                    limits=Limits(alpha=float(flat["alpha"])))
 
 
 def _curves_from(flat: dict[str, Any], base: Path) -> dict[str, Any]:

@@ -34,6 +34,8 @@ def register(sub: Any) -> None:
     p.add_argument("--objective", choices=("time", "spectral"), default="time",
                    help="time: the paper's episode through the nodes (default); spectral: ride comfort on an "
                         "ISO 8608 random road from the frequency responses, in this process (ga, sa, sa-scipy)")
+    from ..optim.engine import add_engine_arguments
+    add_engine_arguments(p)  # --dask: the batch evaluator in this process, each population spread over Dask
     p.set_defaults(func=run)
 
 
@@ -207,6 +209,56 @@ def optimize(  # noqa: C901 - the command's steps in order: every check before a
         tmp.cleanup()
 
 
+def optimize_on_engine(method: str, mode: str, seed: int, budget: int | None = None, *, dask: str,
+                       pop_size: int = 0, with_lqr: bool = False, controller: str = "lqr", duration: float = 10.0,
+                       log: str | None = None, resume: str | None = None, progress: Any = None,
+                       bounds: dict[str, tuple[float, float]] | None = None, road: dict[str, Any] | None = None,
+                       car: dict[str, Any] | None = None) -> dict[str, Any]:
+    """``susp optimize --dask``: the optimizer node's search in this process, no node; each population is
+    split into work items evaluated on the engine ``dask`` names (:func:`~susp_ros.optim.engine.engine_from_spec`)
+    on the episode an evaluator node with these settings evaluates.  Same seed, same numbers as
+    :func:`optimize` (whose trial logs it resumes and writes: same header)."""
+    from ..config import evaluator_episode_config
+    from ..core.rules import require
+    from ..errors import ConfigError, ParameterError
+    from ..optim import SearchSpace, TrialLog, batch_evaluate_fn, run
+    from ..optim.engine import engine_from_spec
+    from ..optim.runner import DEFAULT_POP_SIZE, min_budget
+    from ..optim.work_items import EngineEvaluateFn
+    from ..parameters import spec
+
+    require("duration", duration)
+    for n, (lo, hi) in (bounds or {}).items():
+        require(f"design.{n}", lo)
+        require(f"design.{n}", hi)
+    space = SearchSpace.default(with_lqr=with_lqr, design_bounds=bounds or {},
+                                controller=controller if mode == "active" else None)
+    ps = pop_size or DEFAULT_POP_SIZE.get(method)
+    if budget is not None and budget < min_budget(method, ps):
+        raise ParameterError(f"budget {budget} is too small for {method} with population {ps}: it needs >= "
+                             f"{min_budget(method, ps)}")
+    evaluate = batch_evaluate_fn(mode, evaluator_episode_config({**(road or {}), **(car or {}), "duration": duration},
+                                                                mode, controller), space)
+    if resume and not Path(resume).exists():
+        raise ConfigError(f"trial log {resume!r} to resume does not exist")
+    if log and not resume and Path(log).exists():
+        raise ConfigError(f"trial log {log!r} exists; give --resume {log} to continue it, or another --log")
+    if not (resume or log):
+        Path("results/optimize").mkdir(parents=True, exist_ok=True)
+        log = f"results/optimize/trials_{method}_{mode}_seed{seed}_{time.strftime('%Y%m%d-%H%M%S')}.jsonl"
+    path = str(resume or log)
+    tl = TrialLog(path, resume=bool(resume), meta={"mode": mode, "backend_independent": True})  # the node's
+    engine = engine_from_spec(dask)
+    try:
+        res = run(method, EngineEvaluateFn(evaluate, engine), space, seed=seed, budget=budget, log=tl,
+                  progress=progress, pop_size=pop_size or None, retries=int(spec("optimizer", "retries").default))
+    finally:
+        engine.close()
+    summary = res.summary(mode, "batch", controller if mode == "active" else None)
+    summary.update(engine=engine.name, trial_log=str(Path(path).resolve()))
+    return summary
+
+
 def _road_overrides(road: dict[str, Any] | None) -> list[str]:
     """``-p road.<...>:=value`` arguments (strings JSON-quoted, read back as strings by rcl's YAML)."""
     out: list[str] = []
@@ -265,7 +317,8 @@ def run(args: argparse.Namespace) -> int:
         return run_spectral_optimize(args)
     bar = _Bar(quiet=args.json)
     mode = "active" if args.controller else args.mode
-    s = optimize(args.method, mode, args.seed, args.budget, backend=args.backend, evaluators=args.evaluators,
+    s = _on_engine(args, mode, bar) if args.dask else optimize(
+        args.method, mode, args.seed, args.budget, backend=args.backend, evaluators=args.evaluators,
                  min_evaluators=args.min_evaluators, evaluator_pattern=args.evaluator_pattern,
                  discovery_timeout=args.discovery_timeout, graphs=args.graphs,
                  pop_size=args.pop_size, with_lqr=args.with_lqr, controller=args.controller or "lqr",
@@ -275,7 +328,7 @@ def run(args: argparse.Namespace) -> int:
     best = dict(s["best"])
     best["optimization"] = {k: s[k] for k in ("method", "seed", "budget", "pop_size", "n_evals", "n_new",
                                               "n_replayed", "wall_time_s", "feasible_any", "backend",
-                                              "trial_log", "controller") if k in s}
+                                              "trial_log", "controller", "engine") if k in s}
     if args.out:
         Path(args.out).write_text(json.dumps(s, indent=1))
     if args.json:
@@ -288,6 +341,18 @@ def run(args: argparse.Namespace) -> int:
         print(f"  {o['method']} seed {o['seed']}: {o['n_evals']} evaluations in {o['wall_time_s']:.1f} s "
               f"(trial log {o['trial_log']})")
     return 0
+
+
+def _on_engine(args: argparse.Namespace, mode: str, bar: Any) -> dict[str, Any]:
+    """``--dask``: :func:`optimize_on_engine` with the command's flags (no node started)."""
+    from ..errors import ConfigError
+
+    if args.backend != "batch":
+        raise ConfigError("--dask evaluates the batch back-end's episodes; the graph back-end runs node graphs")
+    return optimize_on_engine(args.method, mode, args.seed, args.budget, dask=args.dask, pop_size=args.pop_size,
+                              with_lqr=args.with_lqr, controller=args.controller or "lqr", duration=args.duration,
+                              log=args.log, resume=args.resume, progress=bar, bounds=parse_bounds(args.bounds),
+                              road=_road_from_args(args), car=_car_from_args(args))
 
 
 class _Bar:

@@ -1,0 +1,73 @@
+"""Dask under ``susp optimize --dask`` and under the ``evaluator`` node (``dask_scheduler``): the numbers without it.
+
+Oracles: the same seed through the optimizer node and evaluator nodes that evaluate in the node
+(GA), and the in-process search on the core's batch evaluator (SA, which the node path equals:
+tests/nodes/test_optimizer.py); every trial equal, bit for bit.  The evaluator's cluster is started
+with Dask's own commands (``dask scheduler``, ``dask worker``) on 127.0.0.1.
+"""
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from susp_ros.commands.optimize_cmd import optimize, optimize_on_engine
+from susp_ros.config import evaluator_episode_config
+from susp_ros.optim import TrialLog, batch_evaluate_fn, read_trial_log, run
+
+pytestmark = pytest.mark.timeout(300)
+
+
+def _same_trials(a: Path, b: Path, n: int) -> None:
+    _, ta, _ = read_trial_log(a)
+    _, tb, _ = read_trial_log(b)
+    assert len(ta) == len(tb) == n
+    for x, y in zip(ta, tb, strict=True):
+        assert list(x.x) == list(y.x)
+        for k in ("objective", "seat_wrms", "travel_max", "tyre_defl_max", "g", "feasible"):
+            assert y.result[k] == x.result[k], k
+
+
+GA = dict(pop_size=6, duration=1.0)  # seed 5, budget 12
+
+
+@pytest.fixture(scope="module")
+def nodes_ref(tmp_path_factory):
+    """GA through the optimizer node and two evaluator nodes that evaluate in the node: (summary, trial log)."""
+    d = tmp_path_factory.mktemp("nodes")
+    return optimize("ga", "passive", 5, 12, log=str(d / "nodes.jsonl"), log_dir=d / "logs", **GA), d / "nodes.jsonl"
+
+
+def test_ga_on_one_dask_worker_equals_the_evaluator_nodes(nodes_ref, tmp_path):
+    ref, ref_log = nodes_ref
+    res = optimize_on_engine("ga", "passive", 5, 12, dask="local:1", log=str(tmp_path / "dask.jsonl"), **GA)
+    assert res["engine"] == "dask local (1 worker)"
+    assert res["best_objective"] == ref["best_objective"] and res["best_x"] == ref["best_x"]
+    assert res["history"] == ref["history"]
+    _same_trials(ref_log, tmp_path / "dask.jsonl", 12)
+
+
+def test_sa_cli_on_two_dask_workers_equals_the_in_process_search(tmp_path):
+    """``susp optimize --dask local:2 --json``: stdout is the JSON alone (the cluster is quiet)."""
+    log = tmp_path / "dask.jsonl"
+    p = subprocess.run([sys.executable, "-m", "susp_ros.cli", "optimize", "--method", "sa", "--mode", "passive",
+                        "--seed", "2", "--budget", "8", "--pop-size", "4", "--duration", "1", "--dask", "local:2",
+                        "--log", str(log), "--json"], capture_output=True, text=True, timeout=240, cwd=tmp_path)
+    assert p.returncode == 0, p.stderr[-3000:]
+    best = json.loads(p.stdout)
+    assert best["optimization"]["engine"] == "dask local (2 workers)"
+    ev = batch_evaluate_fn("passive", evaluator_episode_config({"duration": 1.0}))
+    ref = run("sa", ev, seed=2, budget=8, pop_size=4, log=TrialLog(tmp_path / "ref.jsonl"))
+    assert best["objective"] == ref.best_objective
+    _same_trials(tmp_path / "ref.jsonl", log, 8)
+
+
+def test_dask_with_the_graph_backend_is_refused():
+    p = subprocess.run([sys.executable, "-m", "susp_ros.cli", "optimize", "--backend", "graph", "--dask", "local"],
+                       capture_output=True, text=True, timeout=120)
+    assert p.returncode == 2
+    assert p.stderr.strip() == ("susp optimize: error: --dask evaluates the batch back-end's episodes; the graph "
+                                "back-end runs node graphs")

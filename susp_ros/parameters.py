@@ -319,6 +319,10 @@ def _node_rows() -> list[ParamSpec]:
                   flag="--force-limit", commands=_BATCH, cli_default=None,
                   flag_help="actuator force limit [N]; default none"),
         ParamSpec("chunk", 128, "designs simulated together (memory vs speed) [-]", 1, 100000, nodes=ev),
+        ParamSpec("dask_scheduler", "", "Dask scheduler that evaluates this node's batches, its designs spread over "
+                  "the scheduler's workers (started with 'dask scheduler' and 'dask worker'; 'local[:N]' = a local "
+                  "cluster of N processes); empty = evaluate in this node [tcp://HOST:PORT]", read_only=True,
+                  nodes=ev),
     ]
     return rows
 

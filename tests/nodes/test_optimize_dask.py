@@ -8,15 +8,18 @@ with Dask's own commands (``dask scheduler``, ``dask worker``) on 127.0.0.1.
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
+from dask_procs import start_scheduler, start_worker, stop, wait_workers
 
 from susp_ros.commands.optimize_cmd import optimize, optimize_on_engine
 from susp_ros.config import evaluator_episode_config
 from susp_ros.optim import TrialLog, batch_evaluate_fn, read_trial_log, run
+from susp_ros.rosenv import exe_path, ros_env
 
 pytestmark = pytest.mark.timeout(300)
 
@@ -48,6 +51,39 @@ def test_ga_on_one_dask_worker_equals_the_evaluator_nodes(nodes_ref, tmp_path):
     assert res["best_objective"] == ref["best_objective"] and res["best_x"] == ref["best_x"]
     assert res["history"] == ref["history"]
     _same_trials(ref_log, tmp_path / "dask.jsonl", 12)
+
+
+def test_evaluator_node_on_a_dask_scheduler_equals_evaluating_in_the_node(nodes_ref, tmp_path):
+    """The optimizer node's batch back-end, one real evaluator process whose batches go to a Dask scheduler
+    and worker started with Dask's commands: the trials of the evaluators that evaluate in the node."""
+    from distributed import Client
+
+    ref, ref_log = nodes_ref
+    sched, address = start_scheduler(tmp_path, dict(os.environ))
+    worker = start_worker(address, tmp_path, dict(os.environ))
+    ev = None
+    try:
+        wait_workers(address, 1)
+        env = ros_env(int(os.environ["ROS_DOMAIN_ID"]))
+        with open(tmp_path / "evaluator.log", "ab") as fh:
+            ev = subprocess.Popen([sys.executable, exe_path("evaluator"), "--ros-args", "-r", "__node:=evaluator_dask",
+                                   "-p", "duration:=1.0", "-p", f"dask_scheduler:={address}"], env=env, stdout=fh,
+                                  stderr=subprocess.STDOUT, start_new_session=True)
+        res = optimize("ga", "passive", 5, 12, evaluators=0, min_evaluators=1, evaluator_pattern="*evaluator_dask",
+                       log=str(tmp_path / "dask.jsonl"), log_dir=tmp_path / "logs", **GA)
+        with Client(address, timeout=30) as c:
+            executed = sum(c.run(lambda dask_worker: dask_worker.state.executed_count).values())
+    finally:
+        if ev is not None:
+            stop(ev, 2)  # SIGINT: the node shuts down as a user's Ctrl-C would
+        stop(worker)
+        stop(sched)
+    assert res["best_objective"] == ref["best_objective"] and res["best_x"] == ref["best_x"]
+    _same_trials(ref_log, tmp_path / "dask.jsonl", 12)
+    log = (tmp_path / "evaluator.log").read_text()
+    assert f"evaluating on dask {address} (1 worker)" in log, log[-2000:]
+    assert executed >= 2, "the Dask worker evaluated nothing"  # two generations, at least one item each
+    assert "Traceback" not in log
 
 
 def test_sa_cli_on_two_dask_workers_equals_the_in_process_search(tmp_path):

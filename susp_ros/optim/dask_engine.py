@@ -54,12 +54,12 @@ def parse_spec(spec: str) -> tuple[str, int | str]:
     if m:
         n = int(m.group(1)) if m.group(1) else _cores()
         if n < 1:
-            raise ConfigError(f"--dask {spec!r}: a local cluster needs at least 1 worker")
+            raise ConfigError(f"Dask engine {spec!r}: a local cluster needs at least 1 worker")
         return "local", n
     m = _TCP.match(s)
     if m and 0 < int(m.group(2)) < 65536:
         return "tcp", s
-    raise ConfigError(f"--dask {spec!r}: expected 'local', 'local:N' (N workers) or tcp://HOST:PORT "
+    raise ConfigError(f"Dask engine {spec!r}: expected 'local', 'local:N' (N workers) or tcp://HOST:PORT "
                       "(a scheduler started with 'dask scheduler')")
 
 
@@ -215,14 +215,14 @@ def dask_engine(spec: str, *, retries: int = RETRIES, connect_timeout: float = C
     try:
         client = Client(address, timeout=connect_timeout)
     except OSError:
-        raise EvaluationError(f"--dask {address}: no Dask scheduler answered within {connect_timeout:g} s "
+        raise EvaluationError(f"no Dask scheduler answered at {address} within {connect_timeout:g} s "
                               "(start one with 'dask scheduler' and workers with "
                               f"'dask worker {address}')") from None
     try:
         try:
             client.wait_for_workers(1, timeout=worker_timeout)
         except (TimeoutError, OSError):
-            raise EvaluationError(f"--dask {address}: no Dask worker joined the scheduler within "
+            raise EvaluationError(f"no Dask worker joined the scheduler at {address} within "
                                   f"{worker_timeout:g} s (start one with 'dask worker {address}')") from None
         _check_workers(client, address)
     except BaseException:

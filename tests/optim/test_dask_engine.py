@@ -125,7 +125,7 @@ def test_no_scheduler_is_a_clear_bounded_error():
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]  # nobody listens there once closed
     t0 = time.monotonic()
-    with pytest.raises(EvaluationError, match=rf"tcp://127.0.0.1:{port}: no Dask scheduler answered within 1 s"):
+    with pytest.raises(EvaluationError, match=rf"no Dask scheduler answered at tcp://127.0.0.1:{port} within 1 s"):
         dask_engine(f"tcp://127.0.0.1:{port}", connect_timeout=1.0)
     assert time.monotonic() - t0 < 30
 

@@ -180,14 +180,22 @@ def run_spectral_optimize(args: argparse.Namespace) -> int:
               file=sys.stderr)
 
     road = spectral_road(args, None)  # the paper's vehicle, default LQR weights
-    s = optimize_spectral(args.method, args.mode, args.seed, args.budget, road, with_lqr=args.with_lqr,
-                          pop_size=args.pop_size or None, log=args.log, resume=args.resume)
+    from ..optim.engine import engine_from_spec
+    engine = engine_from_spec(args.dask) if getattr(args, "dask", None) else None  # each population on Dask
+    try:
+        s = optimize_spectral(args.method, args.mode, args.seed, args.budget, road, with_lqr=args.with_lqr,
+                              pop_size=args.pop_size or None, log=args.log, resume=args.resume, engine=engine)
+    finally:
+        if engine is not None:
+            engine.close()
+    if engine is not None:
+        s["engine"] = engine.name
     if args.out:
         from pathlib import Path
         Path(args.out).write_text(json.dumps(s, indent=1))
     best = dict(s["best"])
     best["optimization"] = {k: s[k] for k in ("method", "seed", "budget", "pop_size", "n_evals", "wall_time_s",
-                                              "feasible_any", "trial_log", "objective_kind") if k in s}
+                                              "feasible_any", "trial_log", "objective_kind", "engine") if k in s}
     if args.json:
         print(json.dumps(best, indent=2))
     else:

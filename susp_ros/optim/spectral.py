@@ -86,8 +86,12 @@ class SpectralEvaluator:
 def optimize_spectral(method: str, mode: str, seed: int, budget: int | None, road: ISO8608Road, *,
                       vehicle: Vehicle | None = None, with_lqr: bool = False, pop_size: int | None = None,
                       log: str | Path | None = None, resume: str | Path | None = None,
-                      lqr_log_weights: Any = None, lqr_r: float = 1.0, progress: Any = None) -> dict[str, Any]:
-    """Optimise for the spectral comfort on ``road``; returns :meth:`OptResult.as_dict` (plus ``trial_log``)."""
+                      lqr_log_weights: Any = None, lqr_r: float = 1.0, progress: Any = None,
+                      engine: Any = None) -> dict[str, Any]:
+    """Optimise for the spectral comfort on ``road``; returns :meth:`OptResult.as_dict` (plus ``trial_log``).
+
+    With an ``engine`` (:mod:`~susp_ros.optim.engine`), each population is split into work items
+    evaluated on it (:class:`~susp_ros.optim.work_items.EngineEvaluateFn`): the same numbers."""
     from .runner import run
     from .trial_log import TrialLog
 
@@ -102,7 +106,12 @@ def optimize_spectral(method: str, mode: str, seed: int, budget: int | None, roa
     log_path = resume or log
     if log_path:
         tl = TrialLog(log_path, resume=bool(resume), meta=ev.meta)
-    res = run(method, ev, space, seed=seed, budget=budget, log=tl, progress=progress,
+    if engine is not None:
+        from .work_items import EngineEvaluateFn
+        fn: Any = EngineEvaluateFn(ev, engine)
+    else:
+        fn = ev
+    res = run(method, fn, space, seed=seed, budget=budget, log=tl, progress=progress,
               pop_size=None if method == "sa-scipy" else (pop_size or None))
     out = res.as_dict()
     out["objective_kind"] = "spectral"

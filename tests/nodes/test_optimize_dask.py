@@ -107,3 +107,26 @@ def test_dask_with_the_graph_backend_is_refused():
     assert p.returncode == 2
     assert p.stderr.strip() == ("susp optimize: error: --dask evaluates the batch back-end's episodes; the graph "
                                 "back-end runs node graphs")
+
+
+def test_spectral_objective_on_dask_equals_in_process(tmp_path):
+    """``--objective spectral --dask local:1``: the search of ``--objective spectral`` in this process."""
+    from susp_ros.core.params import Vehicle
+    from susp_ros.core.road import ISO8608Road
+    from susp_ros.optim.spectral import optimize_spectral
+
+    p = subprocess.run([sys.executable, "-m", "susp_ros.cli", "optimize", "--objective", "spectral", "--method", "ga",
+                        "--seed", "4", "--budget", "24", "--pop-size", "8", "--json", "--log",
+                        str(tmp_path / "b.jsonl"), "--dask", "local:1"],
+                       capture_output=True, text=True, timeout=240, cwd=tmp_path)
+    assert p.returncode == 0, p.stderr[-3000:]
+    b = json.loads(p.stdout)
+    v = Vehicle()  # the command's default road: class C at 20 m/s
+    a = optimize_spectral("ga", "passive", 4, 24, ISO8608Road("C", 20.0, a=v.a, b=v.b), pop_size=8,
+                          log=tmp_path / "a.jsonl")
+    assert b["optimization"]["engine"] == "dask local (1 worker)"
+    assert a["best_objective"] == b["objective"] and a["best"]["design"] == b["design"]
+    _, ta, _ = read_trial_log(tmp_path / "a.jsonl")
+    _, tb, _ = read_trial_log(tmp_path / "b.jsonl")
+    assert [list(t.x) for t in ta] == [list(t.x) for t in tb] and len(ta) == 24
+    assert [t.result["objective"] for t in ta] == [t.result["objective"] for t in tb]

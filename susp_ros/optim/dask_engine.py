@@ -83,12 +83,9 @@ class DaskEngine:
 
     def __init__(self, client: Any, cluster: Any = None, *, name: str, retries: int = RETRIES) -> None:
         self.client, self.cluster, self.name, self.retries = client, cluster, name, int(retries)
+        #: the scheduler's address (``tcp://127.0.0.1:port`` for a local cluster)
+        self.address = str(client.scheduler.address)
         self._shared: tuple[Any, Any] | None = None  # (object, its scattered future)
-
-    @property
-    def address(self) -> str:
-        """The scheduler's address (``tcp://127.0.0.1:port`` for a local cluster)."""
-        return str(self.client.scheduler.address)
 
     @property
     def workers(self) -> int:
@@ -158,8 +155,6 @@ class DaskEngine:
 class _Closed:
     """The client of a closed engine."""
 
-    scheduler = type("S", (), {"address": "(closed)"})()
-
     def __getattr__(self, name: str) -> Any:
         raise EvaluationError("the Dask engine is closed")
 
@@ -208,7 +203,9 @@ def dask_engine(spec: str, *, retries: int = RETRIES, connect_timeout: float = C
         n = int(arg)
         cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
                                scheduler_port=0, dashboard_address=None, silence_logs=logging.ERROR,
-                               env=dict(_WORKER_ENV))
+                               env=dict(_WORKER_ENV),
+                               # no dashboard; the scheduler's HTTP server (health, metrics) on a free port
+                               scheduler_kwargs={"dashboard_address": "127.0.0.1:0"})
         client = Client(cluster)
         return DaskEngine(client, cluster, name=f"dask local ({n} worker{'s' if n > 1 else ''})", retries=retries)
     address = str(arg)

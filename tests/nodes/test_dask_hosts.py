@@ -1,10 +1,12 @@
 """Dask across hosts: network namespaces as machines (as tests/nodes/test_distributed.py does for DDS).
 
 A Dask scheduler and its workers in one namespace, started with Dask's own commands on that host's
-address; ``susp optimize --dask tcp://HOST:PORT`` in the other.  Oracle: the same search in this
-process on the core's batch evaluator (every trial equal, bit for bit).  A worker killed mid-run
-(its nanny and worker process together, as a machine that goes away) is survived: every evaluation
-is in the trial log once, in the order of the uninterrupted run.  Needs root and ``ip netns``; the
+address; ``susp optimize --dask tcp://HOST:PORT`` or ``susp sweep --dask tcp://HOST:PORT`` in the
+other.  Oracles: the same search in this process on the core's batch evaluator (every trial equal,
+bit for bit), the same sweep without ``--dask`` (results.csv and samples.csv equal as text, the
+summary equal).  A worker killed mid-run (its nanny and worker process together, as a machine that
+goes away) is survived: every evaluation is in the trial log once, in the order of the uninterrupted
+run; every sample in results.csv once and every work item in the checkpoint once.  Needs root and ``ip netns``; the
 namespaces, their veth pair and addresses (10.213.x.0/30) exist only inside them and are removed at
 the end, even when the test fails.
 """
@@ -118,3 +120,89 @@ def test_a_worker_killed_mid_run_is_survived(hosts, tmp_path):
     assert p.returncode == 0, err[-3000:]
     assert json.loads(out)["optimization"]["n_evals"] == budget
     _same_trials(ref, log, budget)
+
+
+# ---------------------------------------------------------------- susp sweep on the other host
+SWEEP = ["sweep", "--analysis", "mc", "--factor", "design.kf=75000:100000", "--factor", "design.cf=875:3000",
+         "--factor", "payload.mass=lognormal:150:0.3", "--batch", "8", "--quiet", "--json", "--no-plots"]
+
+
+def _sweep_local(out: Path, samples: int) -> dict:
+    """The sweep in this process (no --dask): the reference."""
+    import contextlib
+    import io
+
+    from susp_ros.cli import main
+
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf):
+        assert main([*SWEEP, "--samples", str(samples), "--out", str(out)]) == 0
+    return json.loads(buf.getvalue())
+
+
+def _sweep_on(host: str, address: str, out: Path, samples: int) -> subprocess.Popen:
+    return subprocess.Popen(_in(host, [sys.executable, "-m", "susp_ros.cli", *SWEEP, "--samples", str(samples),
+                                       "--out", str(out), "--dask", address]),
+                            env=dict(os.environ), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def _same_results(a: Path, b: Path, n: int) -> None:
+    ra = (a / "results.csv").read_text().splitlines()
+    rb = (b / "results.csv").read_text().splitlines()
+    assert len(rb) == n + 1 and [r.split(",")[0] for r in rb[1:]] == [str(i) for i in range(n)]  # each sample once
+    assert ra == rb  # the same numbers, as text (repr of every float)
+    assert (a / "samples.csv").read_text() == (b / "samples.csv").read_text()
+
+
+@pytest.mark.timeout(300)
+def test_sweep_on_another_hosts_dask_gives_the_local_result(hosts, tmp_path):
+    a, b, ip = hosts
+    ref = _sweep_local(tmp_path / "local", 24)
+    env = dict(os.environ)
+    sched, address = start_scheduler(tmp_path, env, host=ip, wrap=_in(b, []))
+    worker = start_worker(address, tmp_path, env, host=ip, wrap=_in(b, []))
+    try:
+        p = _sweep_on(a, address, tmp_path / "remote", 24)
+        out, err = p.communicate(timeout=240)
+    finally:
+        stop(worker)
+        stop(sched)
+    assert p.returncode == 0, err[-3000:]
+    res = json.loads(out)
+    assert res["engine"] == f"dask {address} (1 worker)"
+    assert res["robustness"] == ref["robustness"]
+    _same_results(tmp_path / "local", tmp_path / "remote", 24)
+
+
+@pytest.mark.timeout(400)
+def test_sweep_survives_a_worker_killed_mid_sweep(hosts, tmp_path):
+    a, b, ip = hosts
+    n = 128
+    ref = _sweep_local(tmp_path / "local", n)
+    env = dict(os.environ)
+    sched, address = start_scheduler(tmp_path, env, host=ip, wrap=_in(b, []))
+    workers = [start_worker(address, tmp_path, env, name=w, host=ip, wrap=_in(b, [])) for w in ("w1", "w2")]
+    ck = tmp_path / "remote" / "checkpoint.jsonl"
+    killed_at = None
+    try:
+        slog = tmp_path / "scheduler.log"
+        assert poll_until(lambda: slog.read_text().count("Register worker") >= 2, 120), slog.read_text()[-2000:]
+        p = _sweep_on(a, address, tmp_path / "remote", n)
+        if poll_until(lambda: p.poll() is not None or (ck.exists() and len(ck.read_text().splitlines()) > 3), 200,
+                      poll=0.01) and p.poll() is None:  # some work items done, most to come
+            killed_at = len(ck.read_text().splitlines())
+            stop(workers[1], 9)  # SIGKILL the nanny and its worker: the machine is gone
+        out, err = p.communicate(timeout=300)
+    finally:
+        for w in workers:
+            stop(w)
+        stop(sched)
+    assert killed_at is not None and killed_at < n // 8 - 1, "the worker was not killed mid-sweep"
+    assert p.returncode == 0, err[-3000:]
+    assert json.loads(out)["robustness"] == ref["robustness"]
+    _same_results(tmp_path / "local", tmp_path / "remote", n)
+    def item_ids(path: Path) -> list[int]:
+        return [json.loads(line)["item"] for line in path.read_text().splitlines()[1:]]
+
+    items, local = item_ids(ck), item_ids(tmp_path / "local" / "checkpoint.jsonl")
+    assert sorted(items) == sorted(local) == sorted(set(local)), "a work item twice (or lost) in the checkpoint"

@@ -2,12 +2,12 @@
 
     python bench/bench_engines.py [--samples 10000] [--time-samples N] [--no-netns] [--no-dds]
 
-A scrambled Sobol sample of the six design variables in the Table 2 box (seed 0), evaluated
+``susp sweep``'s code (``studies.evaluate.CarModel`` and ``run_samples``, work items of 100 samples,
+the model shared) over a scrambled Sobol sample of the six design variables in the Table 2 box
+(seed 0), on the paper's GA passive car, evaluated
 
-* in the time domain (the paper's 10 s episode at 1 kHz, passive; work items of 100 designs,
-  ``optim.work_items.evaluate_designs`` with the episode shared) and
-* spectrally (passive, ISO 8608 class C at 20 m/s; work items of 100 designs,
-  ``optim.work_items.evaluate_rows`` with the ``SpectralEvaluator`` shared),
+* in the time domain (the paper's road and 10 s episode at 1 kHz) and
+* spectrally (ISO 8608 class C at 20 m/s),
 
 on: this process (``LocalEngine``; numba threads over designs), ``--dask local:1`` and ``local:2``,
 a Dask worker in a second network namespace (scheduler and worker started with ``dask scheduler``
@@ -52,48 +52,41 @@ def _cpu() -> float:
     return s.ru_utime + s.ru_stime + c.ru_utime + c.ru_stime
 
 
-def _designs(n: int) -> np.ndarray:
+def _study(kind: str, n: int) -> tuple[Any, np.ndarray]:
+    """``susp sweep``'s car model (time domain or spectral) and ``n`` scrambled Sobol samples of the six
+    design variables in the Table 2 box."""
     from scipy.stats import qmc
 
-    from susp_ros.optim import SearchSpace
+    from susp_ros.cli import build_parser
+    from susp_ros.core.params import DESIGN_BOUNDS, DESIGN_NAMES, PAPER_DESIGNS
+    from susp_ros.studies.evaluate import CarModel
+    from susp_ros.studies.space import base_flat_from_args, space_from
 
+    space = space_from([f"design.{k}={DESIGN_BOUNDS[k][0]}:{DESIGN_BOUNDS[k][1]}" for k in DESIGN_NAMES])
+    base = base_flat_from_args(build_parser().parse_args(["eval", "--method", kind]))
     with warnings.catch_warnings():  # n need not be a power of 2 here: a sample, not an integration rule
         warnings.simplefilter("ignore", UserWarning)
-        return SearchSpace.default().from_unit(qmc.Sobol(6, scramble=True, seed=0).random(n))
-
-
-def _work(kind: str, n: int) -> tuple[Any, list[Any], Any]:
-    """(fn, items, shared) of ``n`` designs in the time domain or spectrally."""
-    from susp_ros.core.evaluate import EpisodeConfig
-    from susp_ros.core.params import Vehicle
-    from susp_ros.core.road import ISO8608Road
-    from susp_ros.optim.spectral import SpectralEvaluator
-    from susp_ros.optim.work_items import evaluate_designs, evaluate_rows
-
-    x = _designs(n)
-    chunks = [x[i:i + ITEM] for i in range(0, n, ITEM)]
-    if kind == "time":
-        return evaluate_designs, [(c, None, None, 128) for c in chunks], EpisodeConfig()
-    v = Vehicle()
-    return evaluate_rows, chunks, SpectralEvaluator("passive", ISO8608Road("C", 20.0, a=v.a, b=v.b), v)
+        U = qmc.Sobol(6, scramble=True, seed=0).random(n)
+    return CarModel(space, base, PAPER_DESIGNS["paper-ga-passive"], kind), space.transform(U)
 
 
 def run_one(kind: str, n: int, spec: str | None) -> dict[str, Any]:
-    """One set-up: start the engine, evaluate, stop; walls and the results' objectives."""
-    from susp_ros.optim.engine import engine_from_spec, map_ordered
+    """One set-up: start the engine, warm it, run the sweep's samples through it, stop; walls and objectives."""
+    from susp_ros.optim.engine import engine_from_spec
+    from susp_ros.studies.evaluate import run_samples
 
-    fn, items, shared = _work(kind, n)
+    model, X = _study(kind, n)
     t0 = time.perf_counter()
     engine = engine_from_spec(spec)
     try:
-        map_ordered(engine, fn, [items[0]] * max(1, engine.workers), shared)  # warm: imports, compiled kernels
+        run_samples(model, X[:ITEM * engine.workers], engine=engine, batch=ITEM)  # warm: imports, kernels
         t1 = time.perf_counter()
-        parts = map_ordered(engine, fn, items, shared)
+        Y, _ = run_samples(model, X, engine=engine, batch=ITEM)
         t2 = time.perf_counter()
         name = engine.name
     finally:
         engine.close()
-    obj = [float(r["objective"]) for p in parts for r in p]
+    obj = [float(v) for v in Y[:, list(model.outputs).index("objective")]]
     return {"name": name, "startup": t1 - t0, "wall": t2 - t1, "episodes": len(obj), "objectives": obj}
 
 
@@ -185,7 +178,8 @@ def main() -> None:
                 rows.append(_dds_row(n, tmp))
             ref = rows[0]["objectives"]
             for r in rows:
-                same = "n/a (GA designs)" if r["objectives"] is None else ("yes" if r["objectives"] == ref else "NO")
+                same = "n/a (GA designs)" if r["objectives"] is None else (
+                    "yes" if np.array_equal(r["objectives"], ref, equal_nan=True) else "NO")
                 print(f"| {kind} | {r['label']} | {r['episodes']} | {r['wall']:.2f} | {r['episodes'] / r['wall']:.0f} "
                       f"| {r['startup']:.2f} | {r['cpu'] / r['episodes']:.5f} | {same} |", flush=True)
 

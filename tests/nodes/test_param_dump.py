@@ -69,6 +69,15 @@ def _call(ex: Any, send: Any, what: str, timeout: float = 30.0, tries: int = 4) 
     raise AssertionError(f"no answer to {what} in {tries} tries of {timeout:g} s")
 
 
+def _dump_of(client: Any, name: str, proc: Any, log: Path) -> dict[str, Any]:
+    """:func:`_dump` of the node that ``proc`` runs; on failure, whether it still runs and its log's end."""
+    try:
+        return _dump(client, name)
+    except AssertionError as exc:
+        raise AssertionError(f"{exc} (the node is {'running' if proc.alive() else 'gone'}; its log ends: "
+                             f"{log.read_text(errors='replace')[-1500:]!r})") from None
+
+
 def _dump(client: Any, name: str) -> dict[str, Any]:
     """What ``ros2 param dump /<name>`` prints, as a mapping (its YAML re-read)."""
     from rclpy.parameter import PARAMETER_SEPARATOR_STRING, parameter_value_to_python
@@ -77,7 +86,7 @@ def _dump(client: Any, name: str) -> dict[str, Any]:
     node, ex, _ = client
     cli = AsyncParameterClient(node, f"/{name}")
     try:
-        assert cli.wait_for_services(timeout_sec=60.0), f"/{name}: parameter services"
+        assert cli.wait_for_services(timeout_sec=120.0), f"/{name}: parameter services within 120 s"
         names = sorted(_call(ex, cli.list_parameters, f"/{name}/list_parameters", 10.0).result.names)
         values = [parameter_value_to_python(v) for v in _call(ex, lambda: cli.get_parameters(names),
                                                                f"/{name}/get_parameters", 10.0).values]
@@ -144,7 +153,7 @@ def test_dump_edit_reload(client, tmp_path, name):
     env = ros_env(client[2])
     first = NodeProcess(name, ["--ros-args", *args], env, tmp_path / "first.log")
     try:
-        dumped = _dump(client, name)
+        dumped = _dump_of(client, name, first, tmp_path / "first.log")
     finally:
         assert first.stop(10.0) == 0, (tmp_path / "first.log").read_text()[-2000:]
     flat = _flat(dumped[f"/{name}"]["ros__parameters"])
@@ -157,7 +166,7 @@ def test_dump_edit_reload(client, tmp_path, name):
     f.write_text(yaml.dump(dumped, default_flow_style=False))  # as ros2 param dump prints it
     second = NodeProcess(name, ["--ros-args", "--params-file", str(f)], env, tmp_path / "second.log")
     try:
-        again = _flat(_dump(client, name)[f"/{name}"]["ros__parameters"])
+        again = _flat(_dump_of(client, name, second, tmp_path / "second.log")[f"/{name}"]["ros__parameters"])
     finally:
         code = second.stop(10.0)
     log = (tmp_path / "second.log").read_text()

@@ -233,7 +233,7 @@ def _car_rows() -> list[ParamSpec]:
     rows.append(_core("lqr.r", 1.0, "LQR control weight R = r I on forces in N [1/N^2]", nodes=lqr_nodes))
     rows.append(ParamSpec("lqr.actuator_model", "ideal", "what the LQR is designed on: the ideal actuator, or the "
                           "plant with the actuator's lag (vehicle.actuator_bandwidth_hz > 0; the gain then also "
-                          "feeds back the delivered forces) [-]", choices=ACTUATOR_MODELS, nodes=("evaluator",)))
+                          "feeds back the delivered forces) [-]", choices=ACTUATOR_MODELS, nodes=lqr_nodes))
     rows.append(ParamSpec("law", "lqr", "control law of active episodes", choices=LAWS, nodes=("controller",),
                           flag="--controller", commands=(*_BATCH, "sim"), cli_default=None,
                           flag_help="control law of the active episode (implies --mode active; default lqr)"))

@@ -378,8 +378,12 @@ class EpisodePlan:
     def for_controller(cls, vehicle: Vehicle, design: Design, law: str, law_values: Mapping[str, Any], *,
                        lqr_log_weights: Any = None, lqr_r: float = 1.0, plant_rate: float = 1000.0,
                        controller_rate: float | None = None, duration: float = 10.0,
-                       force_limit: float | None = None) -> EpisodePlan:
+                       force_limit: float | None = None, options: CarOptions | None = None,
+                       lqr_actuator_model: str = "ideal") -> EpisodePlan:
         """The controller node's plan: ``law`` for the plant's ``design``; raises if it cannot be built.
+
+        ``options`` are the plant's (the reset's): the LQR designed on the actuator's lag
+        (``lqr_actuator_model`` = "lag") takes its bandwidth from them.
 
         Raises
         ------
@@ -390,7 +394,8 @@ class EpisodePlan:
         """
         plan = cls.build(vehicle, [design], mode="active", law=law, law_values=law_values,
                          lqr_log_weights=lqr_log_weights, lqr_r=lqr_r, fs=plant_rate, controller_rate=controller_rate,
-                         duration=duration, force_limit=force_limit, plant_given=True)
+                         duration=duration, force_limit=force_limit, plant_given=True, options=options,
+                         lqr_actuator_model=lqr_actuator_model)
         plan.require_gains()
         return plan
 

@@ -28,7 +28,11 @@ default rate, :data:`PLANT_RATE_DEFAULT`.
 The LQR gain is designed by the core (python-control) at each episode start
 from the vehicle and the design in the reset request (the plant owns both:
 the controller has no copy of them) and this node's LQR weights, so a
-parameter change takes effect at the next episode.
+parameter change takes effect at the next episode.  With ``lqr.actuator_model``
+= ``lag`` it is designed on the plant with the actuator's lag (the bandwidth of
+the reset's car options; the reset fails, with the core's reason, when it is 0)
+and feeds back the delivered forces too: ``u = -K [x; F]``, ``F`` the state's
+``actuator_force`` (what the actuator delivers at the state's time).
 """
 from __future__ import annotations
 
@@ -49,7 +53,7 @@ from ..parameters import law_values, lqr_groups
 from ..parameters import spec as table_spec
 from ..topics import TOPIC_COMMAND, TOPIC_STATE, reset_service_name
 from .base import SuspNode
-from .convert import design_from_msg, vehicle_from_msg
+from .convert import design_from_msg, options_from_msg, vehicle_from_msg
 from .lane import Lane
 from .params import ParamSpec, node_specs
 from .runner import run_node
@@ -119,7 +123,7 @@ class ControllerNode(SuspNode):
             self._every = int(round(float(req.plant_rate) / float(p["rate"])))
             self._limit = force_limit(p["force_limit"])  # the parameter's 0 = no limit: None in the core
             if req.mode == "active":
-                self._law = self._build_law(p, design, vehicle)
+                self._law = self._build_law(p, design, vehicle, options_from_msg(req.car))
             else:
                 self._law = None
         except SuspError as exc:
@@ -135,13 +139,14 @@ class ControllerNode(SuspNode):
         return resp
 
     @staticmethod
-    def _build_law(p: dict[str, Any], design: Any, vehicle: Any) -> Any:
-        """The core law of this episode for the plant's design and vehicle (raises SuspError)."""
+    def _build_law(p: dict[str, Any], design: Any, vehicle: Any, options: Any) -> Any:
+        """The core law of this episode for the plant's design, vehicle and car options (raises SuspError)."""
         name = str(p["law"])
         params = law_values(p, name)
         return EpisodePlan.for_controller(vehicle, design, name, params,
                                           lqr_log_weights=lqr_mod.log_weights(lqr_groups(p)),
-                                          lqr_r=float(p["lqr.r"])).law
+                                          lqr_r=float(p["lqr.r"]), options=options,
+                                          lqr_actuator_model=str(p["lqr.actuator_model"])).law
 
     def state_callback(self, msg: VehicleState) -> None:
         with self._lock:
@@ -151,6 +156,9 @@ class ControllerNode(SuspNode):
         if self._episode is None or msg.episode_id != self._episode:
             return
         x = np.array(msg.x, dtype=float)
+        K = self._law.K if self._law is not None else None
+        if K is not None and K.shape[2] > x.size:  # the LQR designed on the lag: u = -K [x; F delivered]
+            x = np.concatenate([x, np.asarray(msg.actuator_force, dtype=float)])
         if not np.all(np.isfinite(x)):
             self.warn_throttled("x", f"dropping state {msg.step} with a non-finite value")
             return

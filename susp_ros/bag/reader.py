@@ -168,7 +168,7 @@ class BagReader:
                            f"summary); recover its complete chunks with: susp bag recover {self.path}")
         self._f.seek(0)
         try:
-            self._reader = SeekingReader(self._f)
+            self._reader = SeekingReader(self._f, validate_crcs=True)  # a garbled chunk is an error, not lost data
             header = self._reader.get_header()
         except _DAMAGED as exc:
             raise self._fail("is corrupt: its MCAP header record cannot be read", exc) from None

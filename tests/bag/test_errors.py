@@ -6,6 +6,7 @@ from pathlib import Path
 
 import pytest
 from bagtest_util import child_env, player, susp
+from mcap.reader import make_reader
 from rclpy.serialization import serialize_message
 from susp_interfaces.msg import VehicleState
 
@@ -34,8 +35,12 @@ def bad_files(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     files["not_mcap"].write_text("this is a text file, not a bag\n" * 10)
     files["empty"].write_bytes(b"")
     corrupt = bytearray(data)
-    mid = len(corrupt) // 3
-    corrupt[mid:mid + 64] = b"\xff" * 64  # inside a chunk: summary intact, chunk data garbled
+    with open(good, "rb") as fh:  # the largest chunk, by the bag's own chunk index
+        chunk = max(make_reader(fh).get_summary().chunk_indexes, key=lambda c: c.chunk_length)
+    mid = chunk.chunk_start_offset + chunk.chunk_length // 2
+    # inside that chunk's compressed records: the summary intact, the chunk's data garbled (a third of
+    # the file's length, as before, fell between chunks on a message index: play did not always notice)
+    corrupt[mid:mid + 64] = b"\xff" * 64
     files["garbage_chunk"].write_bytes(bytes(corrupt))
     files["two_files_dir"].mkdir()
     shutil.copy(good, files["two_files_dir"] / "a.mcap")

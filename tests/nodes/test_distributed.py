@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from dask_procs import stop
 from waiting import poll_until
 
 from susp_ros.commands.optimize_cmd import optimize
@@ -41,17 +42,9 @@ def _start(argv: list[str], env: dict[str, str], log: Path) -> subprocess.Popen:
     return subprocess.Popen(argv, env=env, stdout=fh, stderr=subprocess.STDOUT, start_new_session=True)
 
 
-def _stop(p: subprocess.Popen, sig: int = signal.SIGINT) -> int:
-    if p.poll() is None:
-        try:
-            os.killpg(p.pid, sig)
-            p.wait(10)
-        except subprocess.TimeoutExpired:
-            os.killpg(p.pid, signal.SIGKILL)
-            p.wait()
-        except ProcessLookupError:
-            pass
-    return p.returncode
+def _stop(p: subprocess.Popen) -> int:
+    """End ``p``'s process group with SIGINT (SIGKILL after 10 s)."""
+    return stop(p, signal.SIGINT)
 
 
 def _same_trials(a: Path, b: Path) -> None:

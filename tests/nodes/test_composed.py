@@ -19,7 +19,15 @@ def test_composed_graph_is_the_same_graph(tmp_path):
     with Graph(log_dir=tmp_path, composed=True) as g:
         assert list(g.procs) == ["graph_container"]
         node = g._node
-        names = [n for n, ns in node.get_node_names_and_namespaces() if ns == "/"]
+
+        def root_names() -> list[str]:
+            return [n for n, ns in node.get_node_names_and_namespaces() if ns == "/"]
+
+        def once() -> bool:  # a graph of the module before, ended a moment ago, may still be listed
+            return all(root_names().count(n) == 1 for n in ("plant", "controller", "iso_metrics", "road_profile"))
+
+        wait_until(once, 30, "the four root nodes listed once each (nodes of a graph just ended gone)")
+        names = root_names()
         for n in ("plant", "controller", "iso_metrics", "road_profile"):
             assert names.count(n) == 1, names
         wait_until(lambda: {"/clock", "/vehicle_state"} <= _graph_view(node, "plant")["pub"], 15.0, "plant topics")

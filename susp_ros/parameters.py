@@ -295,7 +295,9 @@ def _node_rows() -> list[ParamSpec]:
                   positive=True, nodes=plant),
         ParamSpec("result_timeout", 20.0, "max wall time for iso_metrics to publish the result [s]", 0.1, 600.0,
                   positive=True, nodes=plant),
-        ParamSpec("clock_period", 0.01, "sim time between /clock messages [s]; the step dt gives one per step",
+        ParamSpec("clock_period", 0.1, "sim time between /clock messages [s] (0.1: ten per sim second, the rate "
+                  "gazebo_ros publishes at); the step dt gives one per step, waking every sim-time node at the "
+                  "plant rate",
                   1e-6, 10.0, positive=True, nodes=plant),
         ParamSpec("feedback_period", 0.1, "sim time between action feedback messages [s]", 0.001, 100.0,
                   positive=True, nodes=plant),

@@ -22,7 +22,9 @@ Protocol of one episode (phases of :class:`Phase`):
    arrived (and, for k > 0 in active mode every ``command_every`` steps, the
    command answering state k-1) the state x_k is integrated exactly by the plant
    stepper and published with its outputs (:class:`PublishState`), with
-   :class:`PublishClock` every ``clock_period`` and :class:`PublishFeedback`
+   :class:`PublishClock` every ``clock_period`` (and, at a tick that finds the
+   road sample k missing, at step k: a road whose lookahead is shorter than the
+   clock period is not left waiting for the clock) and :class:`PublishFeedback`
    every ``feedback_period``.  In lockstep mode nothing advances without its
    inputs; otherwise a missing input is held; with ``realtime`` the steps are
    paced at ``rate_factor`` x wall time by the ticks.  A missing input for
@@ -272,7 +274,7 @@ class EpisodeSettings:
     input_timeout: float = 5.0  #: [s]
     reset_timeout: float = 10.0  #: [s]
     result_timeout: float = 20.0  #: [s]
-    clock_period: float = 0.01  #: [s]
+    clock_period: float = 0.1  #: [s]
     feedback_period: float = 0.1  #: [s]
     reset_nodes: Sequence[str] = ("road_profile", CONTROLLER, "iso_metrics")
 
@@ -315,6 +317,7 @@ class LockstepEpisode:
         self.dt = 1.0 / s.rate
         self.feedback_every = max(1, int(round(s.feedback_period * s.rate)))
         self.clock_every = max(1, int(round(s.clock_period * s.rate)))
+        self.clock_k = -1  # the step of the last PublishClock
         self.phase = Phase.RESET
         self.k = 0
         self.command_every = 1
@@ -398,6 +401,7 @@ class LockstepEpisode:
             return []
         self.phase = Phase.RUN
         self.last_progress = self.wall0 = now
+        self.clock_k = 0
         return [PublishClock(0.0), *self.advance(now)]
 
     # ------------------------------------------------------------ inputs
@@ -456,8 +460,11 @@ class LockstepEpisode:
         if self.s.realtime:
             return self.advance(now)  # the loop waits on wall time by design: no input timeout
         timeout = self.s.input_timeout
+        k = self.k
+        if k not in self.road and self.clock_k < k:  # the road publishes ahead of the clock: say where the plant is
+            self.clock_k = k
+            return [PublishClock(k * self.dt)]
         if now - self.last_progress > timeout:
-            k = self.k
             if k not in self.road:
                 what = f"road sample {k} from road_profile"
             else:
@@ -510,6 +517,7 @@ class LockstepEpisode:
                 out.append(StepsDone(self.n_steps))
                 return out
             if self.k % self.clock_every == 0:
+                self.clock_k = self.k
                 out.append(PublishClock(self.k * self.dt))
         return out
 

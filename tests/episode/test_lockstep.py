@@ -217,11 +217,41 @@ def test_missing_road_sample_fails_after_the_input_timeout():
     started(ep, now=10.0)
     for k in range(10):
         ep.road_sample(7, k, q[k], 10.0 + 0.001 * k)
+    assert ep.tick(10.009 + 5.0) == [PublishClock(pytest.approx(0.01))]  # the road is told where the plant is
     assert ep.tick(10.009 + 5.0) == []
     acts = ep.tick(10.009 + 5.01)
     assert acts == [Fail("no road sample 10 from road_profile within 5.0 s", 10, pytest.approx(0.01))]
     assert ep.phase is Phase.OVER
     assert ep.road_sample(7, 10, q[10], 20.0) == [] and ep.tick(30.0) == []
+
+
+def test_a_tick_short_of_road_publishes_the_clock_once():
+    """A road whose lookahead (here 20 steps) is shorter than the clock period (0.1 s: 100 steps) publishes
+    up to the last clock plus its lookahead and waits for the next clock; the plant, short of sample k, says
+    t_k at its next tick (once), and the episode goes on instead of running into the input timeout."""
+    ep = episode("passive", 0.2)
+    q, look = road(0.2), 20
+    acts = started(ep)
+    sent = 0
+
+    def road_until(k_last: int) -> list[Any]:  # the road node: samples up to the clock's step + lookahead
+        nonlocal sent
+        out: list[Any] = []
+        while sent <= min(k_last, len(q) - 1):
+            out += ep.road_sample(7, sent, q[sent], 0.0)
+            sent += 1
+        return out
+
+    acts += road_until(look)
+    ticks = 0
+    while not of(acts, StepsDone):
+        clocks = of(acts, PublishClock)
+        acts = road_until(round(clocks[-1].t * 1000) + look) if clocks else []
+        if not acts:  # the road is waiting for the clock: the plant's tick says where it is
+            acts = ep.tick(0.0)
+            ticks += 1
+            assert acts == [PublishClock(pytest.approx(ep.k * 1e-3))] and ep.tick(0.0) == []
+    assert ep.k == 201 and ticks == 8  # k = 21, 42, 63, 84 and 121, 142, 163, 184: short of the road
 
 
 def test_missing_command_fails_naming_the_controller():

@@ -1,6 +1,6 @@
 """The graph's per-step budget: the active graph's lockstep step beside the floor of two rclpy processes.
 
-    python bench/bench_step_budget.py [--steps 5000] [--duration 5] [--repeat 3]
+    python bench/bench_step_budget.py [--steps 5000] [--duration 5] [--repeat 3] [--trace]
 
 Measured side by side in one run:
 
@@ -14,7 +14,12 @@ Measured side by side in one run:
 * **the active graph** (road_profile, plant, controller at 1 kHz, iso_metrics as processes):
   wall time of a ``--duration`` episode per step.
 
-Not a test: it prints a markdown table (best of ``--repeat``).
+With ``--trace`` it also runs one traced active episode (:mod:`susp_ros.nodes.steptrace`: the plant and
+the controller note CLOCK_MONOTONIC at each point of a step) and prints where the mean step goes: the
+plant's machine step, filling and publishing the state, its delivery to the controller, the control law,
+publishing and delivering the command.  The parts add up to the traced step.
+
+Not a test: it prints markdown tables (best of ``--repeat``).
 """
 from __future__ import annotations
 
@@ -184,6 +189,49 @@ def graph_step(duration: float) -> float:
     return wall / (duration * 1000.0 + 1)
 
 
+#: the parts of one traced step k -> k + 1: (label, node of the end point, end point, node of the start, start)
+TRACE_PARTS = (
+    ("plant: command k taken -> state k+1 to fill (the machine's step: integrate, outputs, jerk, checks)",
+     "plant", "fill", 1, "plant", "command", 0),
+    ("plant: fill the VehicleState", "plant", "publish", 1, "plant", "fill", 1),
+    ("plant: publish the state (readers: controller, iso_metrics)", "plant", "sent", 1, "plant", "publish", 1),
+    ("state: published -> taken by the controller (DDS, wake-up, take)", "controller", "state", 1, "plant", "sent", 1),
+    ("controller: the law and the ActuatorCommand", "controller", "publish", 1, "controller", "state", 1),
+    ("controller: publish the command", "controller", "sent", 1, "controller", "publish", 1),
+    ("command: published -> taken by the plant (DDS, wake-up, take)", "plant", "command", 1, "controller", "sent", 1),
+)
+
+
+def traced_step(duration: float) -> list[tuple[str, float, float]]:
+    """(part, mean us, median us) of the steps of one traced active episode (1 kHz controller), and the step."""
+    import json
+    import tempfile
+
+    from susp_ros.nodes.steptrace import ENV
+
+    with tempfile.TemporaryDirectory(prefix="susp_steptrace_") as tmp:
+        os.environ[ENV] = tmp
+        try:
+            graph_step(duration)  # the node processes write their points when they exit, at the graph's stop
+        finally:
+            del os.environ[ENV]
+        pts: dict[str, dict[str, dict[int, int]]] = {}
+        for node in ("plant", "controller"):
+            pts[node] = {}
+            for point, step, ns in json.loads((Path(tmp) / f"{node}.json").read_text()):
+                pts[node].setdefault(point, {})[step] = ns  # the last episode's (the warm-up's come first)
+    n = int(round(duration * 1000))
+    ks = [k for k in range(100, n - 100) if all(k in pts[a][b] and k + 1 in pts[a][b]
+                                                 for a in pts for b in pts[a])]
+    rows = []
+    for label, n_end, p_end, d_end, n_start, p_start, d_start in TRACE_PARTS:
+        d = np.array([pts[n_end][p_end][k + d_end] - pts[n_start][p_start][k + d_start] for k in ks]) / 1e3
+        rows.append((label, float(d.mean()), float(np.median(d))))
+    step = np.array([pts["plant"]["command"][k + 1] - pts["plant"]["command"][k] for k in ks]) / 1e3
+    rows.append(("the step: command k taken -> command k+1 taken", float(step.mean()), float(np.median(step))))
+    return rows
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--steps", type=int, default=5000, help="ping-pong round trips (default 5000)")
@@ -191,6 +239,7 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=3, help="rounds, best kept (default 3)")
     ap.add_argument("--graph-from", default=None, help="source tree whose nodes the graph runs (default: this "
                     "one; another checkout for a before / after comparison in one sitting)")
+    ap.add_argument("--trace", action="store_true", help="also trace one active episode: where the step goes")
     ap.add_argument("--echo", action="store_true", help=argparse.SUPPRESS)
     a = ap.parse_args()
     sys.path.insert(0, str(ROOT))
@@ -208,11 +257,14 @@ def main() -> None:
 
     rclpy.init()
     best: dict[str, float] = {}
+    rows: list[tuple[str, float, float]] = []
     try:
         for _ in range(a.repeat):  # the parts alternate round by round, so a change of load hits all alike
             for key, f in (("floor", lambda: floor(a.steps, env)), ("machine", lambda: machine_step(a.steps)),
                            ("publish", lambda: publish_cost(a.steps)), ("graph", lambda: graph_step(a.duration))):
                 best[key] = min(best.get(key, float("inf")), f())
+        if a.trace:
+            rows = traced_step(a.duration)
     finally:
         rclpy.try_shutdown()
     us = {k: v * 1e6 for k, v in best.items()}
@@ -223,6 +275,13 @@ def main() -> None:
     print("|---|---|---|---|---|---|")
     print(f"| {us['floor']:.0f} | {us['machine']:.0f} | {us['publish']:.0f} | {us['graph']:.0f} "
           f"| {best['graph'] / best['floor']:.2f}x | {1e-3 / best['graph']:.2f}x |")
+    if rows:
+        print(f"\none traced {a.duration:g} s active episode (steps 100 to {int(a.duration * 1000) - 100}), "
+              "per step, in microseconds")
+        print("| part of the step | mean | median |")
+        print("|---|---|---|")
+        for label, mean, median in rows:
+            print(f"| {label} | {mean:.0f} | {median:.0f} |")
 
 
 if __name__ == "__main__":

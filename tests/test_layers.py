@@ -38,7 +38,7 @@ CORE_RANK = {
     "evaluate": 7,
 }
 #: modules of nodes/ that are not nodes: every node may use them; they use no node
-NODE_HELPERS = {"base", "lane", "params", "qos", "runner", "schemas", "convert", "clients", "__init__"}
+NODE_HELPERS = {"base", "lane", "params", "qos", "runner", "schemas", "convert", "clients", "steptrace", "__init__"}
 #: the node that composes the others into one process (its job is to import them)
 COMPOSER = "container"
 
@@ -141,3 +141,10 @@ def test_no_two_commands_import_each_other():
                  and len(m.split(".")) > 2 and m.split(".")[2] in mods} - {a} for a, p in mods.items()}
     cycles = sorted(f"{a} <-> {b}" for a in edges for b in edges[a] if a < b and a in edges[b])
     assert not cycles, cycles
+
+
+def test_the_two_protocol_nodes_stay_adapters():
+    """The plant and the optimizer nodes keep only their ROS side (the protocols live in episode/ and optim/)."""
+    for name in ("plant", "optimizer"):
+        n = len((ROOT / "nodes" / f"{name}.py").read_text().splitlines())
+        assert n < 200, f"nodes/{name}.py has {n} lines"

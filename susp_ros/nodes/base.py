@@ -15,7 +15,7 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile
 
 from ..core.params import Design, Vehicle
-from ..errors import ConfigError
+from ..errors import ConfigError, SuspError
 from .lane import Lane
 from .params import ParamSpec
 from .qos import lockstep_qos
@@ -37,6 +37,11 @@ class SuspNode(Node):
         bad = [r for s in specs if (r := s.check(self.get_parameter(s.name).value))]
         if bad:
             raise ConfigError(f"node {name}: {bad[0]}")
+        if self._options_declared():  # the car's elements together (each value was checked by its row)
+            try:
+                self.car_options()
+            except SuspError as exc:
+                raise SuspError(f"node {name}: {exc}") from None
         self.add_on_set_parameters_callback(self._on_set)
         self._warned: dict[str, float] = {}
         self._console_only = False
@@ -67,6 +72,8 @@ class SuspNode(Node):
         super().destroy_node()
 
     def _on_set(self, params: list[rclpy.parameter.Parameter]) -> SetParametersResult:
+        """Each value by its row; the nonlinear car's elements together (a rate limit needs a bandwidth), as
+        the next episode will latch them."""
         for p in params:
             spec = self._specs.get(p.name)
             if spec is None:
@@ -74,7 +81,19 @@ class SuspNode(Node):
             reason = spec.check(p.value)
             if reason:
                 return SetParametersResult(successful=False, reason=reason)
+        from ..core.nonlinear import OPTION_KEYS, car_options_from_mapping
+
+        if any(p.name in OPTION_KEYS for p in params):
+            try:
+                car_options_from_mapping({**self.snapshot("vehicle."), **{p.name: p.value for p in params}})
+            except SuspError as exc:
+                return SetParametersResult(successful=False, reason=str(exc))
         return SetParametersResult(successful=True)
+
+    def _options_declared(self) -> bool:
+        from ..core.nonlinear import OPTION_KEYS
+
+        return any(k in self._specs for k in OPTION_KEYS)
 
     def lockstep_qos(self) -> QoSProfile:
         """QoS of the lockstep topics with this node's read-only ``qos_depth``

@@ -52,6 +52,7 @@ from ..errors import SuspError
 from ..parameters import law_values, lqr_groups
 from ..parameters import spec as table_spec
 from ..topics import TOPIC_COMMAND, TOPIC_STATE, reset_service_name
+from . import steptrace
 from .base import SuspNode
 from .convert import design_from_msg, options_from_msg, vehicle_from_msg
 from .lane import Lane
@@ -88,6 +89,7 @@ class ControllerNode(SuspNode):
         self._f = np.zeros(4)
         self._sat = False
         self.lane.start()
+        steptrace.start(NODE)
         # python-control (the LQR solver) takes seconds to import on a loaded machine: import it now,
         # in the background, rather than inside the first active reset, which the plant times
         import threading
@@ -149,6 +151,7 @@ class ControllerNode(SuspNode):
                                           lqr_actuator_model=str(p["lqr.actuator_model"])).law
 
     def state_callback(self, msg: VehicleState) -> None:
+        steptrace.mark("state", msg.step)
         with self._lock:
             self._answer(msg)
 
@@ -174,7 +177,9 @@ class ControllerNode(SuspNode):
         cmd.step = msg.step
         cmd.force = self._f.tolist()
         cmd.saturated = self._sat
+        steptrace.mark("publish", msg.step)
         self._pub.publish(cmd)
+        steptrace.mark("sent", msg.step)
         if msg.step + self._every > self._n_steps:  # the episode's last command
             flush(self, [(self._pub, TOPIC_COMMAND)], float(self.get_parameter("flush_timeout").value),
                   f"episode {self._episode}: ")

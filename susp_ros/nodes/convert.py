@@ -139,6 +139,14 @@ def failed_result(reason: str, mode: str, design: Design, episode_id: int, t_end
     return m
 
 
+def state_msg(episode_id: int, step: int, t: float, y: np.ndarray, x: np.ndarray,
+              element_force: np.ndarray | None = None) -> VehicleState:
+    """The VehicleState of step ``step`` at sim time ``t`` [s] (frame ``base_link``), filled by :func:`fill_state`."""
+    msg = VehicleState(episode_id=episode_id, step=step)
+    msg.header.stamp, msg.header.frame_id = stamp(t), "base_link"
+    return fill_state(msg, y, x, element_force)
+
+
 def fill_state(msg: VehicleState, y: np.ndarray, x: np.ndarray,
                element_force: np.ndarray | None = None) -> VehicleState:
     """Fill a VehicleState from the output vector ``y`` (model.OUTPUT_NAMES order), state ``x`` and the

@@ -2,10 +2,9 @@
 (a ros2_control controller's ``update()``) around :class:`susp_ros.episode.LockstepEpisode`, the protocol: messages,
 replies and ticks become its events, its actions publishes and results; every accepted goal gets one, also on SIGINT.
 
-With an element of the nonlinear car on (its ``vehicle.<option>`` parameters: lift-off, stops, curves, the actuator's
-lag and rate limit, checked together when set and latched at the next episode) it steps the core's compiled nonlinear
-car one plant step at a time, publishes the elements' forces with each state and sends the elements to the other nodes
-in the reset request's ``car``.
+With an element of the nonlinear car on (``vehicle.<option>``: lift-off, stops, curves, the actuator's lag and rate
+limit; latched at the next episode) it steps the core's compiled nonlinear car one plant step at a time, publishes the
+elements' forces with each state and sends the elements to the other nodes in the reset request's ``car``.
 """
 from __future__ import annotations
 
@@ -14,7 +13,6 @@ import time
 from typing import Any
 
 import scipy.linalg  # noqa: F401 - discretize() needs it at every reset: load it at start-up
-from rcl_interfaces.msg import SetParametersResult
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.clock import Clock, ClockType
 from rclpy.task import Future
@@ -24,11 +22,10 @@ from susp_interfaces.msg import ActuatorCommand, EpisodeResult, RoadInput, Vehic
 from susp_interfaces.srv import ResetEpisode
 
 from .. import episode, topics
-from ..core.nonlinear import OPTION_KEYS, car_options_from_mapping
 from ..dds import MatchWait, flush
-from ..errors import SuspError
+from . import steptrace
 from .base import SuspNode
-from .convert import design_to_msg, failed_result, fill_state, options_to_msg, stamp, vehicle_to_msg
+from .convert import design_to_msg, failed_result, options_to_msg, stamp, state_msg, vehicle_to_msg
 from .lane import Lane
 from .params import ParamSpec, node_specs
 from .qos import clock_qos, lockstep_qos, result_qos
@@ -43,10 +40,6 @@ class PlantNode(SuspNode):
 
     def __init__(self) -> None:
         super().__init__(NODE, SPECS)
-        try:  # the car's elements together (each value was checked by its row)
-            self.car_options()
-        except SuspError as exc:
-            raise SuspError(f"node {NODE}: {exc}") from None
         depth, p_rate = int(self.get_parameter("qos_depth").value), self.get_parameter("rate").value
         self.lane = Lane(self)
         self._lock = self.lane.lock  # held by every call of the machine (lane thread and executor)
@@ -55,10 +48,8 @@ class PlantNode(SuspNode):
         self._pubs = [(self._pub_state, topics.TOPIC_STATE), (self._pub_clock, topics.TOPIC_CLOCK)]
         self.lane.subscribe(RoadInput, topics.TOPIC_ROAD, lambda m: self._event(
             "road_sample", m.episode_id, m.step, m.elevation), lockstep_qos(depth))
-        self.lane.subscribe(ActuatorCommand, topics.TOPIC_COMMAND, lambda m: self._event(
-            "command", m.episode_id, m.step, m.force), lockstep_qos(depth))
-        self.create_subscription(EpisodeResult, topics.TOPIC_RESULT,
-                                 self.result_callback, result_qos())
+        self.lane.subscribe(ActuatorCommand, topics.TOPIC_COMMAND, self.command_callback, lockstep_qos(depth))
+        self.create_subscription(EpisodeResult, topics.TOPIC_RESULT, self.result_callback, result_qos())
         self._reset_clients = {n: self.create_client(ResetEpisode, topics.reset_service_name(n))
                                for n in self.get_parameter("reset_nodes").value}
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
@@ -74,19 +65,8 @@ class PlantNode(SuspNode):
         self._server = ActionServer(self, RunEpisode, topics.EPISODE_ACTION, self.execute_callback,
                                     goal_callback=self.goal_callback, cancel_callback=lambda _g: CancelResponse.ACCEPT)
         self.lane.start()
+        steptrace.start(NODE)
         self.get_logger().info(f"plant ready: action {topics.EPISODE_ACTION}, rate {p_rate} Hz")
-
-    def _on_set(self, params: list[Any]) -> SetParametersResult:
-        """Each value by its row; the car's elements together (a rate limit needs a bandwidth), as the next
-        episode will latch them."""
-        result = super()._on_set(params)
-        if result.successful and any(p.name in OPTION_KEYS for p in params):
-            flat = {**self.snapshot("vehicle."), **{p.name: p.value for p in params}}
-            try:
-                car_options_from_mapping(flat)
-            except SuspError as exc:
-                return SetParametersResult(successful=False, reason=str(exc))
-        return result
 
     def goal_callback(self, goal: RunEpisode.Goal) -> GoalResponse:
         why = ("an episode is running" if self._goal is not None else "the plant is stopping" if self._stopping
@@ -141,9 +121,11 @@ class PlantNode(SuspNode):
         """Carry out the machine's actions in order (holding the lock)."""
         for a in actions:
             if isinstance(a, episode.PublishState):
-                msg = VehicleState(episode_id=self._id, step=a.step)
-                msg.header.stamp, msg.header.frame_id = stamp(a.t), "base_link"
-                self._pub_state.publish(fill_state(msg, a.y, a.x, a.element_force))
+                steptrace.mark("fill", a.step)
+                msg = state_msg(self._id, a.step, a.t, a.y, a.x, a.element_force)
+                steptrace.mark("publish", a.step)
+                self._pub_state.publish(msg)
+                steptrace.mark("sent", a.step)
             elif isinstance(a, episode.PublishClock):
                 self._pub_clock.publish(ClockMsg(clock=stamp(a.t)))
             elif isinstance(a, episode.PublishFeedback):
@@ -175,6 +157,10 @@ class PlantNode(SuspNode):
                 self._event("reset_answered", node, f.result(), ep=ep)
 
         client.call_async(self._req).add_done_callback(answered)
+
+    def command_callback(self, msg: ActuatorCommand) -> None:
+        steptrace.mark("command", msg.step)
+        self._event("command", msg.episode_id, msg.step, msg.force)
 
     def result_callback(self, msg: Any) -> None:
         self._event("result", int(msg.episode_id), msg)

@@ -66,8 +66,8 @@ __all__ = ["Phase", "EpisodeSettings", "ResetReply", "ResetAnswer", "PlantSteppe
 
 #: the node whose reset answer carries ``command_every`` (and which a passive episode may do without)
 CONTROLLER = "controller"
-_ACC = [OUT["seat_acc"], OUT["body_acc"]]
-_JERK = [OUT["seat_jerk"], OUT["body_jerk"]]
+_ACC = np.array([OUT["seat_acc"], OUT["body_acc"]])
+_JERK = np.array([OUT["seat_jerk"], OUT["body_jerk"]])
 
 
 class Phase(enum.Enum):
@@ -303,7 +303,7 @@ def goal_error(duration: float) -> str | None:
 
 def _finite(values: Any) -> np.ndarray | None:
     v = np.array(values, dtype=float)
-    return v if bool(np.all(np.isfinite(v))) else None
+    return v if np.isfinite(v).all() else None
 
 
 class LockstepEpisode:
@@ -506,7 +506,7 @@ class LockstepEpisode:
             if k > 0 and not self._integrate(k, q):
                 return out
             x = self.plant.x
-            if not np.all(np.isfinite(x)):
+            if not np.isfinite(x).all():
                 out += self._fail(f"the response diverged at step {k} (non-finite state)")
                 return out
             self.q_prev = q

@@ -22,7 +22,7 @@ from ..core.params import DESIGN_NAMES, Design, Vehicle, out_of_bounds
 
 __all__ = ["design_to_msg", "design_from_msg", "vehicle_to_msg", "vehicle_from_msg", "options_to_msg",
            "options_from_msg", "result_to_msg", "result_from_msg", "stamp", "stamp_to_sec", "fill_state",
-           "failed_result", "progress_to_msg"]
+           "state_msg", "failed_result", "progress_to_msg"]
 
 
 def stamp(t: float) -> Time:
@@ -140,11 +140,13 @@ def failed_result(reason: str, mode: str, design: Design, episode_id: int, t_end
 
 
 def state_msg(episode_id: int, step: int, t: float, y: np.ndarray, x: np.ndarray,
-              element_force: np.ndarray | None = None) -> VehicleState:
-    """The VehicleState of step ``step`` at sim time ``t`` [s] (frame ``base_link``), filled by :func:`fill_state`."""
-    msg = VehicleState(episode_id=episode_id, step=step)
+              element_force: np.ndarray | None = None, msg: VehicleState | None = None) -> VehicleState:
+    """The VehicleState of step ``step`` at sim time ``t`` [s] (frame ``base_link``), filled by :func:`fill_state`:
+    ``msg`` refilled (every field: a publisher that serialises it at once can reuse one), or a new one."""
+    msg = VehicleState() if msg is None else msg
+    msg.episode_id, msg.step = episode_id, step
     msg.header.stamp, msg.header.frame_id = stamp(t), "base_link"
-    return fill_state(msg, y, x, element_force)
+    return fill_state(msg, y, x, np.zeros(4) if element_force is None else element_force)
 
 
 def fill_state(msg: VehicleState, y: np.ndarray, x: np.ndarray,

@@ -46,6 +46,7 @@ class PlantNode(SuspNode):
         self._pub_clock = self.create_publisher(ClockMsg, topics.TOPIC_CLOCK, clock_qos(depth))
         self._pub_state = self.create_publisher(VehicleState, topics.TOPIC_STATE, lockstep_qos(depth))
         self._pubs = [(self._pub_state, topics.TOPIC_STATE), (self._pub_clock, topics.TOPIC_CLOCK)]
+        self._state = VehicleState()  # refilled for every state (publish serialises it at once)
         self.lane.subscribe(RoadInput, topics.TOPIC_ROAD, lambda m: self._event(
             "road_sample", m.episode_id, m.step, m.elevation), lockstep_qos(depth))
         self.lane.subscribe(ActuatorCommand, topics.TOPIC_COMMAND, self.command_callback, lockstep_qos(depth))
@@ -55,10 +56,9 @@ class PlantNode(SuspNode):
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(0.05, self.tick_callback, clock=self._steady)
         self._stop_gc = self.create_guard_condition(self.stop_callback)
-        # the goal executed, its LockstepEpisode, id, Fail or Done, coroutine's wake; why stopping, matching, pacing
         self._goal: Any = None  # the goal handle being executed
         self._ep: Any = None  # its episode.LockstepEpisode
-        self._id, self._outcome, self._wake = 0, None, Future()
+        self._id, self._outcome, self._wake = 0, None, Future()  # its id, Fail or Done, the coroutine's wake
         self._stopping: str | None = None
         self._matching: Any = None  # a MatchWait while the episode waits for its readers
         self._pace: Any = None
@@ -122,7 +122,7 @@ class PlantNode(SuspNode):
         for a in actions:
             if isinstance(a, episode.PublishState):
                 steptrace.mark("fill", a.step)
-                msg = state_msg(self._id, a.step, a.t, a.y, a.x, a.element_force)
+                msg = state_msg(self._id, a.step, a.t, a.y, a.x, a.element_force, self._state)
                 steptrace.mark("publish", a.step)
                 self._pub_state.publish(msg)
                 steptrace.mark("sent", a.step)

@@ -17,6 +17,7 @@ import os
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
 import pytest
 from dask_procs import start_scheduler, start_worker, stop
@@ -65,6 +66,34 @@ def _optimize_on(host: str, address: str, log: Path, budget: int, duration: floa
                             cwd=log.parent)
 
 
+def _run_losing_a_worker(tmp_path: Path, cluster: str, ip: str, start: Any,
+                         progress: Any) -> tuple[int | None, int, str, str]:
+    """A scheduler and two workers on host ``cluster``; ``start(address)`` the run on the other host; once
+    ``progress()`` gives a count (not None), worker w2 is SIGKILLed with its nanny (the machine is gone).
+    Returns (the count at the kill or None, the run's exit code, its stdout, its stderr)."""
+    env = dict(os.environ)
+    sched, address = start_scheduler(tmp_path, env, host=ip, wrap=_in(cluster, []))
+    workers = [start_worker(address, tmp_path, env, name=w, host=ip, wrap=_in(cluster, [])) for w in ("w1", "w2")]
+    killed_at = None
+    try:
+        slog = tmp_path / "scheduler.log"  # this process cannot reach the other host's scheduler: its log
+        assert poll_until(lambda: slog.read_text().count("Register worker") >= 2, 120), slog.read_text()[-2000:]
+        p = start(address)
+        if poll_until(lambda: p.poll() is not None or progress() is not None, 200, poll=0.01) and p.poll() is None:
+            killed_at = progress()
+            stop(workers[1], 9)
+        out, err = p.communicate(timeout=300)
+    finally:
+        for w in workers:
+            stop(w)
+        stop(sched)
+    return killed_at, p.returncode, out, err
+
+
+def _lines(path: Path) -> int:
+    return len(path.read_text().splitlines()) if path.exists() else 0
+
+
 def _same_trials(a: Path, b: Path, n: int) -> None:
     _, ta, _ = read_trial_log(a)
     _, tb, _ = read_trial_log(b)
@@ -98,26 +127,12 @@ def test_a_worker_killed_mid_run_is_survived(hosts, tmp_path):
     a, b, ip = hosts
     budget, duration = 300, 5.0
     ref = _reference(tmp_path, budget, duration)
-    env = dict(os.environ)
-    sched, address = start_scheduler(tmp_path, env, host=ip, wrap=_in(b, []))
-    workers = [start_worker(address, tmp_path, env, name=n, host=ip, wrap=_in(b, [])) for n in ("w1", "w2")]
     log = tmp_path / "remote.jsonl"
-    killed_at = None
-    try:
-        slog = tmp_path / "scheduler.log"  # this process cannot reach the other host's scheduler: its log
-        assert poll_until(lambda: slog.read_text().count("Register worker") >= 2, 120), slog.read_text()[-2000:]
-        p = _optimize_on(a, address, log, budget, duration)
-        if poll_until(lambda: p.poll() is not None or (log.exists() and len(log.read_text().splitlines()) > 61),
-                      200, poll=0.01) and p.poll() is None:  # three generations done
-            killed_at = len(log.read_text().splitlines()) - 1
-            stop(workers[1], 9)  # SIGKILL the nanny and its worker: the machine is gone
-        out, err = p.communicate(timeout=300)
-    finally:
-        for w in workers:
-            stop(w)
-        stop(sched)
+    killed_at, code, out, err = _run_losing_a_worker(
+        tmp_path, b, ip, lambda address: _optimize_on(a, address, log, budget, duration),
+        lambda: _lines(log) - 1 if _lines(log) > 61 else None)  # three generations done
     assert killed_at is not None and killed_at < budget, "the worker was not killed mid-run"
-    assert p.returncode == 0, err[-3000:]
+    assert code == 0, err[-3000:]
     assert json.loads(out)["optimization"]["n_evals"] == budget
     _same_trials(ref, log, budget)
 
@@ -179,26 +194,12 @@ def test_sweep_survives_a_worker_killed_mid_sweep(hosts, tmp_path):
     a, b, ip = hosts
     n = 128
     ref = _sweep_local(tmp_path / "local", n)
-    env = dict(os.environ)
-    sched, address = start_scheduler(tmp_path, env, host=ip, wrap=_in(b, []))
-    workers = [start_worker(address, tmp_path, env, name=w, host=ip, wrap=_in(b, [])) for w in ("w1", "w2")]
     ck = tmp_path / "remote" / "checkpoint.jsonl"
-    killed_at = None
-    try:
-        slog = tmp_path / "scheduler.log"
-        assert poll_until(lambda: slog.read_text().count("Register worker") >= 2, 120), slog.read_text()[-2000:]
-        p = _sweep_on(a, address, tmp_path / "remote", n)
-        if poll_until(lambda: p.poll() is not None or (ck.exists() and len(ck.read_text().splitlines()) > 3), 200,
-                      poll=0.01) and p.poll() is None:  # some work items done, most to come
-            killed_at = len(ck.read_text().splitlines())
-            stop(workers[1], 9)  # SIGKILL the nanny and its worker: the machine is gone
-        out, err = p.communicate(timeout=300)
-    finally:
-        for w in workers:
-            stop(w)
-        stop(sched)
+    killed_at, code, out, err = _run_losing_a_worker(
+        tmp_path, b, ip, lambda address: _sweep_on(a, address, tmp_path / "remote", n),
+        lambda: _lines(ck) if _lines(ck) > 3 else None)  # some work items done, most to come
     assert killed_at is not None and killed_at < n // 8 - 1, "the worker was not killed mid-sweep"
-    assert p.returncode == 0, err[-3000:]
+    assert code == 0, err[-3000:]
     assert json.loads(out)["robustness"] == ref["robustness"]
     _same_results(tmp_path / "local", tmp_path / "remote", n)
     def item_ids(path: Path) -> list[int]:

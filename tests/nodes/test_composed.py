@@ -5,7 +5,7 @@ In a module of its own: its plant must not share the domain with another module'
 from __future__ import annotations
 
 from test_graph import _compare
-from test_ros_face import _graph_view
+from test_ros_face import GRAPH_ROOT_NODES, _graph_view, root_names_once
 from waiting import wait_until
 
 from susp_ros.core.evaluate import EpisodeConfig, evaluate_one
@@ -19,16 +19,8 @@ def test_composed_graph_is_the_same_graph(tmp_path):
     with Graph(log_dir=tmp_path, composed=True) as g:
         assert list(g.procs) == ["graph_container"]
         node = g._node
-
-        def root_names() -> list[str]:
-            return [n for n, ns in node.get_node_names_and_namespaces() if ns == "/"]
-
-        def once() -> bool:  # a graph of the module before, ended a moment ago, may still be listed
-            return all(root_names().count(n) == 1 for n in ("plant", "controller", "iso_metrics", "road_profile"))
-
-        wait_until(once, 30, "the four root nodes listed once each (nodes of a graph just ended gone)")
-        names = root_names()
-        for n in ("plant", "controller", "iso_metrics", "road_profile"):
+        names = root_names_once(node)
+        for n in GRAPH_ROOT_NODES:
             assert names.count(n) == 1, names
         wait_until(lambda: {"/clock", "/vehicle_state"} <= _graph_view(node, "plant")["pub"], 15.0, "plant topics")
         for mode in ("passive", "active"):

@@ -29,17 +29,25 @@ def _graph_view(node, name: str, ns: str = "/") -> dict[str, set[str]]:
     }
 
 
+GRAPH_ROOT_NODES = ("plant", "controller", "iso_metrics", "road_profile")
+
+
+def root_names_once(node, want=GRAPH_ROOT_NODES, timeout: float = 30.0) -> list[str]:
+    """The node names in "/" once each of ``want`` is listed exactly once (a graph of the module before on this
+    domain, ended a moment ago, may still be listed until its participant's departure is seen)."""
+    def names() -> list[str]:
+        return [n for n, ns in node.get_node_names_and_namespaces() if ns == "/"]
+
+    wait_until(lambda: all(names().count(n) == 1 for n in want), timeout,
+               f"{', '.join(want)} listed once each (nodes of a graph just ended gone)")
+    return names()
+
+
 def test_nodes_own_their_topics(graph):
     """Every publisher, subscription, service and action belongs to the node of the README's table."""
     node = graph._node
-    graph_nodes = {"plant", "controller", "iso_metrics", "road_profile"}
-
-    def names():
-        return [n for n, ns in node.get_node_names_and_namespaces() if ns == "/"]
-
-    wait_until(lambda: graph_nodes <= set(names()), 30.0, "the graph's nodes")
-    names = names()
-    for n in ("plant", "controller", "iso_metrics", "road_profile"):
+    names = root_names_once(node)
+    for n in GRAPH_ROOT_NODES:
         assert names.count(n) == 1, (n, names)
     assert not [n for n in names if n.endswith("_io")], names
     want = {

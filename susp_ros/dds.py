@@ -16,7 +16,8 @@ from typing import Any
 
 from .topics import GRAPH_NODES
 
-__all__ = ["unmatched", "MatchWait", "wait_matched", "wait_subscribers", "flush", "GRAPH_READERS", "POLL"]
+__all__ = ["unmatched", "MatchWait", "wait_matched", "wait_subscribers", "flush", "GRAPH_READERS", "POLL",
+           "NODE_NAME_UNKNOWN"]
 
 #: seconds between two looks at the graph while waiting (matching runs in DDS threads)
 POLL = 0.01
@@ -24,6 +25,10 @@ POLL = 0.01
 #: nodes of the episode graph: by the time an episode ends they have consumed every message of it
 #: that they need (the plant cannot finish without its inputs, iso_metrics not without every state)
 GRAPH_READERS = frozenset(GRAPH_NODES)
+
+#: the node name the ROS graph gives an endpoint DDS has announced before its participant told which
+#: node it belongs to (rmw_dds_common's placeholder; the real name follows a moment later)
+NODE_NAME_UNKNOWN = "_NODE_NAME_UNKNOWN_"
 
 
 def unmatched(node: Any, pubs: Sequence[tuple[Any, str]]) -> list[str]:

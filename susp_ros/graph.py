@@ -23,6 +23,7 @@ from typing import Any
 
 from .config import config_dir
 from .core.params import Design
+from .dds import NODE_NAME_UNKNOWN
 from .errors import GraphError, SuspError
 from .rosenv import NodeProcess, discovery_defaults, namespace_args, normalize_namespace, ros_env
 from .topics import (
@@ -233,9 +234,15 @@ class Graph:
         """
         import rclpy
 
-        if not self._outside_readers():
-            return
         t1 = time.monotonic()
+        readers = self._outside_readers()
+        # a reader whose endpoint DDS has announced before its node's name arrived is listed under
+        # rmw's placeholder name: usually one of this graph's nodes, a moment later
+        while readers == [NODE_NAME_UNKNOWN] and time.monotonic() - t1 < grace:
+            rclpy.spin_once(self._node, timeout_sec=0.02)
+            readers = self._outside_readers()
+        if not readers:
+            return
         while time.monotonic() - t1 < grace:
             rclpy.spin_once(self._node, timeout_sec=0.05)
 

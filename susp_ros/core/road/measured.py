@@ -86,8 +86,8 @@ class MeasuredRoad(Road):
     start_time: float = 0.0
     source: str = "<array>"
 
-    _interp: PPoly = field(init=False, repr=False, compare=False)
-    _deriv: PPoly = field(init=False, repr=False, compare=False)
+    #: the interpolant of (left, right) and its derivative, built on first use (:meth:`_splines`)
+    _spl: tuple[PPoly, PPoly] | None = field(init=False, repr=False, compare=False, default=None)
 
     FLOAT_RULES: ClassVar[Mapping[str, Rule]] = {"speed": SPEED, "a": AXLE, "b": AXLE, "start_time": START_TIME}
     METHODS: ClassVar[tuple[str, ...]] = ("cubic", "linear")
@@ -109,15 +109,21 @@ class MeasuredRoad(Road):
             raise ConfigError("MeasuredRoad.x must be strictly increasing")
         for name, v in arrs.items():
             set_field(self, name, readonly(v))
-        y = np.stack([self.left, self.right], axis=1)
-        if self.method == "cubic":
-            from scipy.interpolate import CubicSpline  # on first use (only measured roads need it)
 
-            spl: PPoly = CubicSpline(self.x, y, axis=0, extrapolate=False)
-        else:
-            spl = _linear_ppoly(self.x, y)
-        set_field(self, "_interp", spl)
-        set_field(self, "_deriv", spl.derivative())
+    def _splines(self) -> tuple[PPoly, PPoly]:
+        """The interpolant and its derivative, built once on first use: a road checked and never sampled
+        (a node's parameter check at start-up) does not import scipy.interpolate (~0.7 s)."""
+        if self._spl is None:
+            y = np.stack([self.left, self.right], axis=1)
+            if self.method == "cubic":
+                from scipy.interpolate import CubicSpline
+
+                spl: PPoly = CubicSpline(self.x, y, axis=0, extrapolate=False)
+            else:
+                spl = _linear_ppoly(self.x, y)
+            set_field(self, "_spl", (spl, spl.derivative()))
+        assert self._spl is not None
+        return self._spl
 
     @classmethod
     def from_csv(cls, path: str | os.PathLike[str], speed: float = 20.0,
@@ -172,13 +178,14 @@ class MeasuredRoad(Road):
         x0, x1 = self.x[0], self.x[-1]
         inside = (xx >= x0) & (xx <= x1)
         xc = np.clip(xx, x0, x1)
-        z = self._interp(xc)
-        dz = self._deriv(xc)
+        interp, deriv = self._splines()
+        z = interp(xc)
+        dz = deriv(xc)
         ins = inside[..., None]
         if self.outside == "zero":
             z = np.where(ins, z, 0.0)
         else:
-            z = np.where(ins, z, np.where((xx < x0)[..., None], self._interp(x0), self._interp(x1)))
+            z = np.where(ins, z, np.where((xx < x0)[..., None], interp(x0), interp(x1)))
         dz = np.where(ins, dz, 0.0)
         return z, dz
 

@@ -605,7 +605,8 @@ class RecordedEpisode:
         self.plan = plan
         self.limits = plan.limits if limits is None else limits
         self._cx, self._dq, self._df = plan.output_rows(NEEDED_OUTPUTS)
-        self.acc = EpisodeAccumulator(1, plan.fs)
+        # its contact tracker loads numba: so does its Wk filter, rather than scipy.signal (same numbers)
+        self.acc = EpisodeAccumulator(1, plan.fs, compiled_filter=True)
         self._frows = np.array(self.acc.force_rows)
         self.watch = EpisodeWatch(plan, track_contact=True)
         self.samples = 0
@@ -624,6 +625,17 @@ class RecordedEpisode:
         with np.errstate(over="ignore", invalid="ignore"):
             self.watch.stream(self.samples, X, q, F, Fc)
         self.samples += x.shape[0]
+
+    @classmethod
+    def load_kernels(cls) -> None:
+        """Load the compiled kernels a recorded episode runs (the contact rule, the Wk cascade) from numba's
+        cache, or compile them on a fresh machine: a node calls it at start-up, so that its first episode's
+        first block does not wait for numba (~0.5 s).  Three samples of a car at rest, thrown away."""
+        from .params import PAPER_DESIGNS, Vehicle
+
+        rec = cls(EpisodePlan.for_plant(Vehicle(), PAPER_DESIGNS["paper-ga-passive"], "passive", 1000.0, 0.002))
+        rec.update(np.zeros((3, 16)), np.zeros((3, 4)), np.zeros((3, 4)), np.zeros((3, 4)))
+        rec.result()
 
     def running(self) -> dict[str, np.ndarray]:
         """The running values of the samples so far (:meth:`~susp_ros.core.metrics.EpisodeAccumulator.running`)."""

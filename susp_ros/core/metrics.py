@@ -229,11 +229,15 @@ class EpisodeAccumulator:
         Sample rate (Hz).
     mtvv_tau : float
         Integration time of the running RMS for MTVV (s), ISO 2631-1: 1 s.
+    compiled_filter : bool
+        Weight with the compiled cascade (numba), the same numbers bit for bit
+        (:class:`~susp_ros.core.iso2631.WeightingFilter`'s ``compiled``).
     """
 
     P: int
     fs: float
     mtvv_tau: float = 1.0
+    compiled_filter: bool = False
     _iso: iso2631.RunningAssessment = field(init=False, repr=False)
     _max: np.ndarray = field(init=False, repr=False)
     _n: int = field(init=False, default=0)
@@ -242,7 +246,8 @@ class EpisodeAccumulator:
     _force: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
-        self._iso = iso2631.RunningAssessment("Wk", self.fs, self.mtvv_tau, shape=(self.P, 2))
+        self._iso = iso2631.RunningAssessment("Wk", self.fs, self.mtvv_tau, shape=(self.P, 2),
+                                              compiled=self.compiled_filter)
         self._max = np.zeros((self.P, len(_MAXED)))
         self._finite = np.ones(self.P, dtype=bool)
         self._last_acc = np.zeros((self.P, 2))

@@ -22,7 +22,6 @@ from the states as they come, and the request's ``car`` (the bag's record of the
 from __future__ import annotations
 
 import numpy as np
-import scipy.signal  # noqa: F401 - every episode filters (ISO 2631 sosfilt): load it at start-up
 from susp_interfaces.msg import EpisodeProgress, EpisodeResult, VehicleState
 from susp_interfaces.srv import ResetEpisode
 
@@ -49,6 +48,7 @@ class IsoMetricsNode(SuspNode):
 
     def __init__(self) -> None:
         super().__init__(NODE, SPECS)
+        RecordedEpisode.load_kernels()  # before the reset service: the first block does not wait for numba
         self.lane = Lane(self)
         self._lock = self.lane.lock  # the lane thread and the executor take turns
         self.lane.subscribe(VehicleState, TOPIC_STATE, self.state_callback, self.lockstep_qos())

@@ -234,6 +234,32 @@ def test_block_streaming_equals_whole_signal() -> None:
     np.testing.assert_allclose(f1.process(x[0, :400]), ref1, rtol=1e-12, atol=1e-15)
 
 
+@pytest.mark.parametrize("name,shape", [("Wk", (2,)), ("Wd", ()), ("Wk", (3, 2)), ("Wc", (0,))])
+def test_compiled_filter_is_scipy_sosfilt_bit_for_bit(name: str, shape: tuple[int, ...]) -> None:
+    """The compiled cascade (a recorded episode's) against scipy's ``sosfilt`` with its state, block by block."""
+    import scipy.signal
+
+    rng = np.random.default_rng(len(shape) + 7)
+    fs = 1000.0
+    x = 3.0 * rng.standard_normal(shape + (3000,))
+    ref = scipy.signal.sosfilt(iso.weighting_sos(name, fs), x, axis=-1)
+    filt = iso.WeightingFilter(name, fs, shape=shape, compiled=True)
+    out, i, sizes = [], 0, [1, 0, 7, 250, 1, 1000, 3]
+    while i < x.shape[-1]:
+        n = sizes[len(out) % len(sizes)]
+        block = x[..., i : i + n]
+        out.append(filt.process(block[..., ::-1][..., ::-1]))  # a non-contiguous view is filtered as given
+        i += n
+    np.testing.assert_array_equal(np.concatenate(out, axis=-1), ref)
+    ref_filt = iso.WeightingFilter(name, fs, shape=shape)
+    ref_filt.process(x)
+    np.testing.assert_array_equal(filt.zi, ref_filt.zi)
+    assert filt.zi.shape == ref_filt.zi.shape
+    if shape == ():  # one sample without a time axis, as the reference takes it
+        filt.reset()
+        np.testing.assert_array_equal(np.array([filt.process(v) for v in x[:50]]), ref[:50])
+
+
 def test_weighting_filter_rejects_bad_blocks() -> None:
     filt = iso.WeightingFilter("Wk", 1000.0, shape=(2,))
     zi = filt.zi.copy()

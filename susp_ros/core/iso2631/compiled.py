@@ -2,7 +2,9 @@
 
 The Wk cascade (:func:`sos_step`) and the jerk and metric sums (:func:`iso_step`) that the compiled
 episode kernels (``core.simulate``'s fused linear kernel, ``core.nonlinear``'s accumulator) run per
-sample; :mod:`.evaluation` stays the reference (tests compare them).  Importing this module imports
+sample, and the cascade over a block (:func:`sos_block`, a compiled
+:class:`~susp_ros.core.iso2631.WeightingFilter`'s); :mod:`.evaluation` stays the reference (tests compare
+them).  Importing this module imports
 numba; nothing in :mod:`susp_ros.core.iso2631` imports it.
 """
 from __future__ import annotations
@@ -13,7 +15,7 @@ from typing import Any, cast
 import numba
 from numba.cpython.unsafe.tuple import tuple_setitem as _tuple_setitem
 
-__all__ = ["sos_step", "iso_step", "tuple_setitem"]
+__all__ = ["sos_step", "sos_block", "iso_step", "tuple_setitem"]
 
 #: numba's intrinsic (the same object, which the jitted code resolves): its stub's signature includes the
 #: typing context, so mypy would reject the calls ``tuple_setitem(tup, idx, val)`` the kernel makes
@@ -44,6 +46,24 @@ def sos_step(sos, z, x):  # pragma: no cover - compiled
             z = tuple_setitem(z, i + 1, b2 * xc - a2 * y)
             x = tuple_setitem(x, c, y)
     return x, z
+
+
+@numba.njit(cache=True, nogil=True)
+def sos_block(sos, z, x):  # pragma: no cover - compiled
+    """Each row of ``x`` (C, n) through the cascade ``sos`` (S, 6), in place; ``z`` (S, C, 2) the states, updated.
+
+    ``scipy.signal.sosfilt``'s recurrence and order of operations (direct form II transposed,
+    ``a0`` = 1), so the numbers are scipy's bit for bit (a test compares them).
+    """
+    for c in range(x.shape[0]):
+        for k in range(x.shape[1]):
+            xc = x[c, k]
+            for s in range(sos.shape[0]):
+                y = sos[s, 0] * xc + z[s, c, 0]
+                z[s, c, 0] = sos[s, 1] * xc - sos[s, 4] * y + z[s, c, 1]
+                z[s, c, 1] = sos[s, 2] * xc - sos[s, 5] * y
+                xc = y
+            x[c, k] = xc
 
 
 @numba.njit(cache=True, nogil=True)

@@ -407,6 +407,8 @@ class RunningAssessment:
         Integration time of the running r.m.s. in s.
     shape : tuple of int, optional
         Leading shape of the signals (e.g. ``(2,)`` for seat and body).
+    compiled : bool, optional
+        The filter's (:class:`~.weighting.WeightingFilter`).
 
     Attributes
     ----------
@@ -414,8 +416,9 @@ class RunningAssessment:
     sums : MetricSums
     """
 
-    def __init__(self, name: str, fs: float, tau: float = 1.0, shape: tuple[int, ...] = ()) -> None:
-        self.filter: WeightingFilter = WeightingFilter(name, fs, shape)
+    def __init__(self, name: str, fs: float, tau: float = 1.0, shape: tuple[int, ...] = (), *,
+                 compiled: bool = False) -> None:
+        self.filter: WeightingFilter = WeightingFilter(name, fs, shape, compiled=compiled)
         self.fs: float = self.filter.fs
         self.shape: tuple[int, ...] = self.filter.shape
         self.sums: MetricSums = MetricSums(self.fs, tau, self.shape)

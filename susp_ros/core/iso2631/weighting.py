@@ -416,9 +416,14 @@ class WeightingFilter:
     sos : numpy.ndarray, shape (n_sections, 6)
     zi : numpy.ndarray, shape (n_sections,) + shape + (2,)
         ``scipy.signal.sosfilt`` state; zero = system at rest.
+    compiled : bool
+        Filter with :func:`~.compiled.sos_block` (numba; the same numbers bit for bit) instead of
+        ``scipy.signal.sosfilt``: for a process that has numba loaded anyway, ``scipy.signal`` costs
+        ~1 s to import.
     """
 
-    def __init__(self, name: str, fs: float, shape: tuple[int, ...] = ()) -> None:
+    def __init__(self, name: str, fs: float, shape: tuple[int, ...] = (), *, compiled: bool = False) -> None:
+        self.compiled: bool = bool(compiled)
         self.name: str = _check_name(name)
         self.fs: float = _check_fs(fs)
         try:
@@ -464,6 +469,14 @@ class WeightingFilter:
             )
         if xa.shape[-1] == 0:
             return xa.copy()
-        y, self.zi = _scipy_signal().sosfilt(self.sos, xa, axis=-1, zi=self.zi)
-        y = np.asarray(y)
+        if self.compiled:
+            from .compiled import sos_block
+
+            y = np.array(xa, dtype=np.float64, order="C")  # filtered in place
+            z = self.zi.reshape(self.sos.shape[0], -1, 2).copy()
+            sos_block(self.sos, z, y.reshape(-1, y.shape[-1]))
+            self.zi = z.reshape(self.zi.shape)
+        else:
+            y, self.zi = _scipy_signal().sosfilt(self.sos, xa, axis=-1, zi=self.zi)
+            y = np.asarray(y)
         return y[..., 0] if single else y

@@ -101,8 +101,8 @@ class Lane:
         from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 
         ctx = self.node.context
-        self._gc = GuardCondition(None, None, context=ctx)
-        try:
+        try:  # the context may already be shut down (a stop signal while the node was being built)
+            self._gc = GuardCondition(None, None, context=ctx)
             ws = _rclpy.WaitSet(len(self._subs), 1, 0, 0, 0, 0, ctx.handle)
             while not self._stop.is_set() and ctx.ok():
                 ws.clear_entities()

@@ -90,7 +90,9 @@ def run_node(factory: Callable[[], Any], specs: Iterable[ParamSpec], node_name: 
         rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO if drains else None)
         node = factory()
         stop.attach(node, drains)
-        if spin is not None:
+        if stop.received:  # a stop signal while the node was being built: straight to its shutdown
+            pass
+        elif spin is not None:
             code = spin(node)
         elif executor_factory is None:
             rclpy.spin(node)
@@ -146,6 +148,11 @@ def _shutdown_context() -> None:
 class _StopSignals:
     """Remember that SIGINT / SIGTERM arrived; the first one raises KeyboardInterrupt while the node runs.
 
+    Not while the node is being built (before :meth:`attach`): an exception out of its constructor would
+    leave its threads (a :class:`~.lane.Lane`'s) running with no node to destroy, and a node aborted at
+    exit ('terminate called without an active exception', the plant SIGINTed just before its action
+    server was up); the stop then follows as soon as the node exists.
+
     rclpy's signal handler shuts the context down from a separate thread and then calls the handler
     that was installed before ``rclpy.init``: this one, so the main thread knows a stop was asked for
     even before the context is invalid.  Later signals, and any signal once the shutdown has begun
@@ -157,6 +164,7 @@ class _StopSignals:
         self.drain: Callable[[int], bool] | None = None
         self.begin: Callable[[], None] | None = None  # the node logs on the console only from the first signal
         self._armed = True
+        self._attached = False
         self._main = threading.current_thread() is threading.main_thread()
         self._old: dict[int, Any] = {}
         if not self._main:
@@ -171,7 +179,7 @@ class _StopSignals:
             self.begin()
         if self._armed and self.drain is not None and self.drain(signum):
             return  # the node answers what it owes, then shuts its context down
-        if first and self._armed:
+        if first and self._armed and self._attached:
             raise KeyboardInterrupt
 
     def attach(self, node: Any, drains: bool) -> None:
@@ -182,6 +190,7 @@ class _StopSignals:
             self.drain = node.drain_on_stop
         else:
             self.begin = getattr(node, "begin_stop", None)
+        self._attached = True
 
     def disarm(self) -> None:
         """No KeyboardInterrupt any more (the shutdown's own steps must not be interrupted)."""

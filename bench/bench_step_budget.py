@@ -6,8 +6,11 @@ Measured side by side in one run:
 
 * **floor**: a ping-pong between two rclpy processes on this machine with the graph's two lockstep
   message types and QoS (``VehicleState`` out, filled as the plant fills it; ``ActuatorCommand``
-  back, reliable keep-last 10000 volatile), each side taking its messages the way the nodes do
-  (:class:`~susp_ros.nodes.lane.Lane`): one state, wait for its command, the next state;
+  back, reliable keep-last 10000 volatile), each side taking its messages from a
+  :class:`~susp_ros.nodes.lane.Lane`: one state, wait for its command, the next state.  Twice: as
+  typed messages (rclpy builds, converts and serialises a Python message on each publish and take,
+  the floor as first measured), and as their serialised bytes (:mod:`susp_ros.nodes.wire`, the way
+  the nodes exchange them since);
 * **in-process parts of a plant step**: the lockstep state machine's step (integrate, outputs,
   jerk: :class:`~susp_ros.episode.LockstepEpisode` driven with an LQR law in the loop, no ROS), and
   building, filling and publishing one ``VehicleState`` with no subscriber;
@@ -30,6 +33,7 @@ import sys
 import threading
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -48,11 +52,12 @@ def _state_msg(k: int) -> object:
     return fill_state(m, np.full(len(OUTPUT_NAMES), 1e-3 * k), np.full(16, 1e-3))
 
 
-def echo() -> None:
+def echo(raw: bool) -> None:
     """The controller side: every state answered by a command for its step (until stdin closes)."""
     import rclpy
     from susp_interfaces.msg import ActuatorCommand, VehicleState
 
+    from susp_ros.nodes import wire
     from susp_ros.nodes.lane import Lane
     from susp_ros.nodes.qos import lockstep_qos
 
@@ -60,13 +65,17 @@ def echo() -> None:
     node = rclpy.create_node("bench_echo")
     pub = node.create_publisher(ActuatorCommand, COMMAND, lockstep_qos())
     lane = Lane(node)
+    command, zero = wire.CommandWriter(), np.zeros(4)
 
     def on_state(m: VehicleState) -> None:
         c = ActuatorCommand(episode_id=m.episode_id, step=m.step, force=[0.0] * 4)
         c.header = m.header
         pub.publish(c)
 
-    lane.subscribe(VehicleState, STATE, on_state, lockstep_qos())
+    def on_state_bytes(data: bytes) -> None:
+        pub.publish(command(wire.STATE.read(data), zero, False))
+
+    lane.subscribe(VehicleState, STATE, on_state_bytes if raw else on_state, lockstep_qos(), raw=raw)
     lane.start()
     print("ready", flush=True)
     sys.stdin.read()
@@ -75,16 +84,18 @@ def echo() -> None:
     rclpy.try_shutdown()
 
 
-def floor(steps: int, env: dict[str, str]) -> float:
-    """Seconds per round trip state -> command between two processes (mean over ``steps``)."""
+def floor(steps: int, env: dict[str, str], raw: bool = False) -> float:
+    """Seconds per round trip state -> command between two processes (mean over ``steps``); ``raw``: as bytes."""
     import rclpy
     from susp_interfaces.msg import ActuatorCommand, VehicleState
 
+    from susp_ros.core.model import OUTPUT_NAMES
+    from susp_ros.nodes import wire
     from susp_ros.nodes.lane import Lane
     from susp_ros.nodes.qos import lockstep_qos
 
-    child = subprocess.Popen([sys.executable, __file__, "--echo"], env=env, stdin=subprocess.PIPE,
-                             stdout=subprocess.PIPE, text=True)
+    child = subprocess.Popen([sys.executable, __file__, "--echo", *(["--raw"] if raw else [])], env=env,
+                             stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
     try:
         assert child.stdout is not None and child.stdout.readline().strip() == "ready"
         node = rclpy.create_node("bench_ping")
@@ -96,14 +107,20 @@ def floor(steps: int, env: dict[str, str]) -> float:
             last[0] = m.step
             got.set()
 
+        def on_command_bytes(data: bytes) -> None:
+            last[0] = wire.command(data)[1]
+            got.set()
+
         lane = Lane(node)
-        lane.subscribe(ActuatorCommand, COMMAND, on_command, lockstep_qos())
+        lane.subscribe(ActuatorCommand, COMMAND, on_command_bytes if raw else on_command, lockstep_qos(), raw=raw)
         lane.start()
         end = time.monotonic() + 30
         while pub.get_subscription_count() < 1 or node.count_publishers(COMMAND) < 1:
             assert time.monotonic() < end, "the echo process did not match"
             time.sleep(0.01)
-        msgs = [_state_msg(k) for k in range(steps + 100)]
+        writer = wire.StateWriter()  # the plant's bytes of each state, written before the clock starts
+        msgs: list[Any] = [writer(1, k, k * 1e-3, np.full(len(OUTPUT_NAMES), 1e-3 * k), np.full(16, 1e-3))
+                           for k in range(steps + 100)] if raw else [_state_msg(k) for k in range(steps + 100)]
         for k in range(100):  # warm-up
             got.clear()
             pub.publish(msgs[k])
@@ -193,10 +210,11 @@ def graph_step(duration: float) -> float:
 TRACE_PARTS = (
     ("plant: command k taken -> state k+1 to fill (the machine's step: integrate, outputs, jerk, checks)",
      "plant", "fill", 1, "plant", "command", 0),
-    ("plant: fill the VehicleState", "plant", "publish", 1, "plant", "fill", 1),
+    ("plant: write the state's bytes (wire.StateWriter)", "plant", "publish", 1, "plant", "fill", 1),
     ("plant: publish the state (readers: controller, iso_metrics)", "plant", "sent", 1, "plant", "publish", 1),
     ("state: published -> taken by the controller (DDS, wake-up, take)", "controller", "state", 1, "plant", "sent", 1),
-    ("controller: the law and the ActuatorCommand", "controller", "publish", 1, "controller", "state", 1),
+    ("controller: read the state, the law, the command's bytes", "controller", "publish", 1, "controller", "state",
+     1),
     ("controller: publish the command", "controller", "sent", 1, "controller", "publish", 1),
     ("command: published -> taken by the plant (DDS, wake-up, take)", "plant", "command", 1, "controller", "sent", 1),
 )
@@ -241,12 +259,13 @@ def main() -> None:
                     "one; another checkout for a before / after comparison in one sitting)")
     ap.add_argument("--trace", action="store_true", help="also trace one active episode: where the step goes")
     ap.add_argument("--echo", action="store_true", help=argparse.SUPPRESS)
+    ap.add_argument("--raw", action="store_true", help=argparse.SUPPRESS)
     a = ap.parse_args()
     sys.path.insert(0, str(ROOT))
     from susp_ros.rosenv import discovery_defaults, ros_env
 
     if a.echo:
-        echo()
+        echo(a.raw)
         return
     discovery_defaults(os.environ)
     env = ros_env()
@@ -260,7 +279,8 @@ def main() -> None:
     rows: list[tuple[str, float, float]] = []
     try:
         for _ in range(a.repeat):  # the parts alternate round by round, so a change of load hits all alike
-            for key, f in (("floor", lambda: floor(a.steps, env)), ("machine", lambda: machine_step(a.steps)),
+            for key, f in (("floor", lambda: floor(a.steps, env)), ("floor_raw", lambda: floor(a.steps, env, True)),
+                           ("machine", lambda: machine_step(a.steps)),
                            ("publish", lambda: publish_cost(a.steps)), ("graph", lambda: graph_step(a.duration))):
                 best[key] = min(best.get(key, float("inf")), f())
         if a.trace:
@@ -270,11 +290,14 @@ def main() -> None:
     us = {k: v * 1e6 for k, v in best.items()}
     print(f"best of {a.repeat} (load average {os.getloadavg()[0]:.1f}; graph nodes from {os.environ['PYTHONPATH']}); "
           "per step, in microseconds")
-    print("| ping-pong floor (2 processes) | machine step (integrate, outputs, jerk) | fill + publish state "
-          "| active graph step, 1 kHz controller | graph / floor | graph RTF |")
+    print("| ping-pong floor (2 processes): typed messages / bytes | machine step (integrate, outputs, jerk) "
+          "| fill + publish a typed state | active graph step, 1 kHz controller | graph / floor: typed / bytes "
+          "| graph RTF |")
     print("|---|---|---|---|---|---|")
-    print(f"| {us['floor']:.0f} | {us['machine']:.0f} | {us['publish']:.0f} | {us['graph']:.0f} "
-          f"| {best['graph'] / best['floor']:.2f}x | {1e-3 / best['graph']:.2f}x |")
+    print(f"| {us['floor']:.0f} / {us['floor_raw']:.0f} | {us['machine']:.0f} | {us['publish']:.0f} "
+          f"| {us['graph']:.0f} "
+          f"| {best['graph'] / best['floor']:.2f}x / {best['graph'] / best['floor_raw']:.2f}x "
+          f"| {1e-3 / best['graph']:.2f}x |")
     if rows:
         print(f"\none traced {a.duration:g} s active episode (steps 100 to {int(a.duration * 1000) - 100}), "
               "per step, in microseconds")

@@ -18,6 +18,7 @@ __all__ = [
     "TOPIC_CLOCK", "TOPIC_ROAD", "TOPIC_STATE", "TOPIC_COMMAND", "TOPIC_PROGRESS", "TOPIC_RESULT",
     "TOPIC_OPT_PROGRESS", "TOPIC_OPT_BEST", "EPISODE_ACTION", "reset_service_name", "absolute", "TOPIC_TYPES",
     "RECORDED_TOPICS", "GRAPH_NODES", "TOPIC_MARKERS", "VIEW_NODE", "NODE_INTERFACES", "node_interfaces",
+    "CAR_FRAME", "ROAD_FRAME",
 ]
 
 #: the nodes of the episode graph, in start order (``susp sim``, ``launch/sim.launch.py``)
@@ -37,6 +38,9 @@ TOPIC_MARKERS = "car_markers"
 VIEW_NODE = "car_view"
 #: the plant's episode action
 EPISODE_ACTION = "run_episode"
+#: the header frame of the states, commands and results (the car's body), and of the road samples
+CAR_FRAME = "base_link"
+ROAD_FRAME = "road"
 
 
 def reset_service_name(node_name: str) -> str:

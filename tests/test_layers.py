@@ -38,7 +38,8 @@ CORE_RANK = {
     "evaluate": 7,
 }
 #: modules of nodes/ that are not nodes: every node may use them; they use no node
-NODE_HELPERS = {"base", "lane", "params", "qos", "runner", "schemas", "convert", "clients", "steptrace", "__init__"}
+NODE_HELPERS = {"base", "lane", "params", "qos", "runner", "schemas", "convert", "clients", "steptrace", "wire",
+                "__init__"}
 #: the node that composes the others into one process (its job is to import them)
 COMPOSER = "container"
 

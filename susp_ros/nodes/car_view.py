@@ -39,7 +39,7 @@ from ..config import road_from_flat
 from ..core.params import Vehicle
 from ..core.scene import CORNER_NAMES, CarScene, SceneGeometry, car_scene, road_profiles
 from ..errors import SuspError
-from ..topics import TOPIC_MARKERS, TOPIC_ROAD, TOPIC_STATE, VIEW_NODE
+from ..topics import CAR_FRAME, TOPIC_MARKERS, TOPIC_ROAD, TOPIC_STATE, VIEW_NODE
 from .base import SuspNode
 from .convert import stamp_to_sec
 from .lane import take_queued
@@ -239,7 +239,7 @@ class CarViewNode(SuspNode):
             return m
 
         out = [tf(self._fixed, self._frame, np.array([scene.travel, 0.0, 0.0])),
-               tf(self._frame, "base_link", scene.body_position, tuple(scene.body_quaternion))]
+               tf(self._frame, CAR_FRAME, scene.body_position, tuple(scene.body_quaternion))]
         out += [tf(self._frame, f"wheel_{n}", scene.wheels[i]) for i, n in enumerate(CORNER_NAMES)]
         return TFMessage(transforms=out)
 

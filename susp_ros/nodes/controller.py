@@ -52,7 +52,7 @@ from ..errors import SuspError
 from ..parameters import law_values, lqr_groups
 from ..parameters import spec as table_spec
 from ..topics import TOPIC_COMMAND, TOPIC_STATE, reset_service_name
-from . import steptrace
+from . import steptrace, wire
 from .base import SuspNode
 from .convert import design_from_msg, options_from_msg, vehicle_from_msg
 from .lane import Lane
@@ -79,7 +79,8 @@ class ControllerNode(SuspNode):
         self.lane = Lane(self)
         self._lock = self.lane.lock  # the lane thread and the executor take turns
         self._pub = self.create_publisher(ActuatorCommand, TOPIC_COMMAND, self.lockstep_qos())
-        self.lane.subscribe(VehicleState, TOPIC_STATE, self.state_callback, self.lockstep_qos())
+        self.lane.subscribe(VehicleState, TOPIC_STATE, self.state_callback, self.lockstep_qos(), raw=True)
+        self._command = wire.CommandWriter()  # states and commands as their bytes: no Python message per step
         self.create_service(ResetEpisode, reset_service_name(NODE), self.reset_callback)
         self._law: Any = None
         self._episode: int | None = None
@@ -91,9 +92,11 @@ class ControllerNode(SuspNode):
         self.lane.start()
         steptrace.start(NODE)
         # python-control (the LQR solver) takes seconds to import on a loaded machine: import it now,
-        # in the background, rather than inside the first active reset, which the plant times
+        # in the background, rather than inside the first active reset, which the plant times.  Not a
+        # daemon: a node stopped during the import exits once it is done; a daemon thread still importing
+        # a C extension at the interpreter's exit aborted it ('terminate called without an active exception')
         import threading
-        threading.Thread(target=_preload_lqr, name="preload_lqr", daemon=True).start()
+        threading.Thread(target=_preload_lqr, name="preload_lqr", daemon=False).start()
 
     def rate_reason(self, rate: float, plant_rate: float | None = None) -> str | None:
         """Why ``rate`` cannot be the controller's rate for ``plant_rate`` (default: the plant rate known), or None."""
@@ -150,37 +153,34 @@ class ControllerNode(SuspNode):
                                           lqr_r=float(p["lqr.r"]), options=options,
                                           lqr_actuator_model=str(p["lqr.actuator_model"])).law
 
-    def state_callback(self, msg: VehicleState) -> None:
-        steptrace.mark("state", msg.step)
+    def state_callback(self, data: bytes) -> None:
+        msg = wire.STATE.read(data)
+        step = int(msg["step"])
+        steptrace.mark("state", step)
         with self._lock:
-            self._answer(msg)
+            self._answer(msg, step)
 
-    def _answer(self, msg: VehicleState) -> None:
-        if self._episode is None or msg.episode_id != self._episode:
+    def _answer(self, msg: Any, step: int) -> None:
+        if self._episode is None or int(msg["episode_id"]) != self._episode:
             return
-        x = np.array(msg.x, dtype=float)
+        x = np.array(msg["x"], dtype=float)
         K = self._law.K if self._law is not None else None
         if K is not None and K.shape[2] > x.size:  # the LQR designed on the lag: u = -K [x; F delivered]
-            x = np.concatenate([x, np.asarray(msg.actuator_force, dtype=float)])
+            x = np.concatenate([x, np.asarray(msg["actuator_force"], dtype=float)])
         if not np.all(np.isfinite(x)):
-            self.warn_throttled("x", f"dropping state {msg.step} with a non-finite value")
+            self.warn_throttled("x", f"dropping state {step} with a non-finite value")
             return
-        if msg.step % self._every:
+        if step % self._every:
             return  # the plant holds the last command until the next update
         if self._law is None:
             return  # passive: no actuator, nothing to command
         f, sat = clip_forces(self._law.force(x[None]), self._limit)
         self._f, self._sat = f[0], bool(sat[0])
-        cmd = ActuatorCommand()
-        cmd.header = msg.header
-        cmd.episode_id = msg.episode_id
-        cmd.step = msg.step
-        cmd.force = self._f.tolist()
-        cmd.saturated = self._sat
-        steptrace.mark("publish", msg.step)
+        cmd = self._command(msg, self._f, self._sat)  # the state's stamp, episode and step
+        steptrace.mark("publish", step)
         self._pub.publish(cmd)
-        steptrace.mark("sent", msg.step)
-        if msg.step + self._every > self._n_steps:  # the episode's last command
+        steptrace.mark("sent", step)
+        if step + self._every > self._n_steps:  # the episode's last command
             flush(self, [(self._pub, TOPIC_COMMAND)], float(self.get_parameter("flush_timeout").value),
                   f"episode {self._episode}: ")
 

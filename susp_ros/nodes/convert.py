@@ -19,10 +19,11 @@ from ..core.metrics import CORNER_KEYS, G_COUNT, METRIC_KEYS
 from ..core.model import OUT
 from ..core.nonlinear import CarOptions, car_options_from_record
 from ..core.params import DESIGN_NAMES, Design, Vehicle, out_of_bounds
+from ..topics import CAR_FRAME
 
 __all__ = ["design_to_msg", "design_from_msg", "vehicle_to_msg", "vehicle_from_msg", "options_to_msg",
            "options_from_msg", "result_to_msg", "result_from_msg", "stamp", "stamp_to_sec", "fill_state",
-           "state_msg", "failed_result", "progress_to_msg"]
+           "state_msg", "failed_result", "progress_to_msg", "STATE_OUTPUT_FIELDS"]
 
 
 def stamp(t: float) -> Time:
@@ -73,7 +74,7 @@ def result_to_msg(r: Mapping[str, Any], episode_id: int, t_end: float, duration:
     """EpisodeResult from a result dict (``BatchResult.one`` keys)."""
     m = EpisodeResult()
     m.header.stamp = stamp(t_end)
-    m.header.frame_id = "base_link"
+    m.header.frame_id = CAR_FRAME
     m.episode_id = int(episode_id)
     m.success = r.get("error") is None
     m.message = r.get("error") or ""
@@ -141,40 +142,35 @@ def failed_result(reason: str, mode: str, design: Design, episode_id: int, t_end
 
 def state_msg(episode_id: int, step: int, t: float, y: np.ndarray, x: np.ndarray,
               element_force: np.ndarray | None = None, msg: VehicleState | None = None) -> VehicleState:
-    """The VehicleState of step ``step`` at sim time ``t`` [s] (frame ``base_link``), filled by :func:`fill_state`:
+    """The VehicleState of step ``step`` at sim time ``t`` [s] (frame ``CAR_FRAME``), filled by :func:`fill_state`:
     ``msg`` refilled (every field: a publisher that serialises it at once can reuse one), or a new one."""
     msg = VehicleState() if msg is None else msg
     msg.episode_id, msg.step = episode_id, step
-    msg.header.stamp, msg.header.frame_id = stamp(t), "base_link"
+    msg.header.stamp, msg.header.frame_id = stamp(t), CAR_FRAME
     return fill_state(msg, y, x, np.zeros(4) if element_force is None else element_force)
+
+
+#: the VehicleState fields filled from the output vector ``y``: (field, its first output in
+#: :data:`~susp_ros.core.model.OUT`, how many consecutive outputs), in the message's order
+STATE_OUTPUT_FIELDS: tuple[tuple[str, str, int], ...] = (
+    ("seat_displacement", "seat_disp", 1), ("seat_velocity", "seat_vel", 1), ("seat_acceleration", "seat_acc", 1),
+    ("seat_jerk", "seat_jerk", 1), ("body_displacement", "body_disp", 1), ("body_velocity", "body_vel", 1),
+    ("body_acceleration", "body_acc", 1), ("body_jerk", "body_jerk", 1), ("roll", "roll", 1),
+    ("roll_rate", "roll_rate", 1), ("roll_acceleration", "roll_acc", 1), ("pitch", "pitch", 1),
+    ("pitch_rate", "pitch_rate", 1), ("pitch_acceleration", "pitch_acc", 1),
+    ("wheel_displacement", "wheel_disp_1", 4), ("wheel_velocity", "wheel_vel_1", 4),
+    ("suspension_travel", "travel_1", 4), ("tyre_deflection", "tyre_defl_1", 4), ("road_elevation", "road_1", 4),
+    ("actuator_force", "force_1", 4))
 
 
 def fill_state(msg: VehicleState, y: np.ndarray, x: np.ndarray,
                element_force: np.ndarray | None = None) -> VehicleState:
-    """Fill a VehicleState from the output vector ``y`` (model.OUTPUT_NAMES order), state ``x`` and the
-    suspension elements' forces (4,) (N; default zero: the linear car)."""
-    g = y.__getitem__
-    msg.seat_displacement = float(g(OUT["seat_disp"]))
-    msg.seat_velocity = float(g(OUT["seat_vel"]))
-    msg.seat_acceleration = float(g(OUT["seat_acc"]))
-    msg.seat_jerk = float(g(OUT["seat_jerk"]))
-    msg.body_displacement = float(g(OUT["body_disp"]))
-    msg.body_velocity = float(g(OUT["body_vel"]))
-    msg.body_acceleration = float(g(OUT["body_acc"]))
-    msg.body_jerk = float(g(OUT["body_jerk"]))
-    msg.roll = float(g(OUT["roll"]))
-    msg.roll_rate = float(g(OUT["roll_rate"]))
-    msg.roll_acceleration = float(g(OUT["roll_acc"]))
-    msg.pitch = float(g(OUT["pitch"]))
-    msg.pitch_rate = float(g(OUT["pitch_rate"]))
-    msg.pitch_acceleration = float(g(OUT["pitch_acc"]))
-    o = OUT
-    msg.wheel_displacement = y[o["wheel_disp_1"]:o["wheel_disp_4"] + 1].tolist()
-    msg.wheel_velocity = y[o["wheel_vel_1"]:o["wheel_vel_4"] + 1].tolist()
-    msg.suspension_travel = y[o["travel_1"]:o["travel_4"] + 1].tolist()
-    msg.tyre_deflection = y[o["tyre_defl_1"]:o["tyre_defl_4"] + 1].tolist()
-    msg.road_elevation = y[o["road_1"]:o["road_4"] + 1].tolist()
-    msg.actuator_force = y[o["force_1"]:o["force_4"] + 1].tolist()
+    """Fill a VehicleState from the output vector ``y`` (model.OUTPUT_NAMES order, the fields of
+    :data:`STATE_OUTPUT_FIELDS`), state ``x`` and the suspension elements' forces (4,) (N; default zero:
+    the linear car)."""
+    for field, first, n in STATE_OUTPUT_FIELDS:
+        i = OUT[first]
+        setattr(msg, field, float(y[i]) if n == 1 else y[i:i + n].tolist())
     msg.x = x.tolist()
     if element_force is not None:
         msg.element_force = [float(v) for v in element_force]

@@ -21,6 +21,8 @@ from the states as they come, and the request's ``car`` (the bag's record of the
 """
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from susp_interfaces.msg import EpisodeProgress, EpisodeResult, VehicleState
 from susp_interfaces.srv import ResetEpisode
@@ -32,6 +34,7 @@ from ..core.plan import EpisodePlan
 from ..dds import flush, wait_matched
 from ..errors import SuspError
 from ..topics import TOPIC_PROGRESS, TOPIC_RESULT, TOPIC_STATE, reset_service_name
+from . import wire
 from .base import SuspNode
 from .convert import design_from_msg, options_from_msg, result_to_msg, stamp, vehicle_from_msg
 from .lane import Lane
@@ -51,7 +54,8 @@ class IsoMetricsNode(SuspNode):
         RecordedEpisode.load_kernels()  # before the reset service: the first block does not wait for numba
         self.lane = Lane(self)
         self._lock = self.lane.lock  # the lane thread and the executor take turns
-        self.lane.subscribe(VehicleState, TOPIC_STATE, self.state_callback, self.lockstep_qos())
+        # the states as their bytes (wire): no Python message per state
+        self.lane.subscribe(VehicleState, TOPIC_STATE, self.state_callback, self.lockstep_qos(), raw=True)
         self._pub_progress = self.create_publisher(EpisodeProgress, TOPIC_PROGRESS, small_qos())
         self._pub_result = self.create_publisher(EpisodeResult, TOPIC_RESULT, result_qos())
         self.create_service(ResetEpisode, reset_service_name(NODE), self.reset_callback)
@@ -89,29 +93,30 @@ class IsoMetricsNode(SuspNode):
         resp.success = True
         return resp
 
-    def state_callback(self, msg: VehicleState) -> None:
+    def state_callback(self, data: bytes) -> None:
         with self._lock:
-            self._on_state(msg)
+            self._on_state(wire.STATE.read(data))
 
-    def _on_state(self, msg: VehicleState) -> None:
-        if self._episode is None or msg.episode_id != self._episode:
+    def _on_state(self, msg: Any) -> None:
+        step = int(msg["step"])
+        if self._episode is None or int(msg["episode_id"]) != self._episode:
             return
-        if msg.step != self._next:
-            self.warn_throttled("gap", f"episode {self._episode}: expected state {self._next}, got {msg.step}")
-            if msg.step < self._next:
+        if step != self._next:
+            self.warn_throttled("gap", f"episode {self._episode}: expected state {self._next}, got {step}")
+            if step < self._next:
                 return
-        row = np.concatenate([msg.x, msg.road_elevation, msg.actuator_force, msg.element_force])
+        row = np.concatenate([msg["x"], msg["road_elevation"], msg["actuator_force"], msg["element_force"]])
         if not np.all(np.isfinite(row)):
-            self.warn_throttled("nan", f"state {msg.step} has a non-finite value; the episode will be infeasible")
+            self.warn_throttled("nan", f"state {step} has a non-finite value; the episode will be infeasible")
         self._buf.append(row)
-        self._next = msg.step + 1
-        last = msg.step >= self._n_steps
+        self._next = step + 1
+        last = step >= self._n_steps
         if len(self._buf) >= self._block or last:
             self._flush()
-        if msg.step % self._progress_every == 0:
-            self._publish_progress(msg)
+        if step % self._progress_every == 0:
+            self._publish_progress(msg, step)
         if last:
-            self._finish(msg)
+            self._finish(step)
 
     def _flush(self) -> None:
         if not self._buf:
@@ -120,13 +125,13 @@ class IsoMetricsNode(SuspNode):
         self._buf = []
         self._rec.update(a[:, :16], a[:, 16:20], a[:, 20:24], a[:, 24:28])
 
-    def _publish_progress(self, msg: VehicleState) -> None:
+    def _publish_progress(self, msg: Any, step: int) -> None:
         self._flush()
         r = self._rec.running()
         p = EpisodeProgress()
-        p.header.stamp = msg.header.stamp
-        p.episode_id = msg.episode_id
-        p.progress = msg.step / max(self._n_steps, 1)
+        p.header.stamp.sec, p.header.stamp.nanosec = int(msg["sec"]), int(msg["nanosec"])
+        p.episode_id = int(msg["episode_id"])
+        p.progress = step / max(self._n_steps, 1)
         p.seat_wrms_so_far = float(r["seat_wrms"][0])
         p.body_wrms_so_far = float(r["body_wrms"][0])
         p.seat_running_rms = float(r["seat_running_rms"][0])
@@ -134,11 +139,11 @@ class IsoMetricsNode(SuspNode):
         p.comfort = comfort_label(p.seat_wrms_so_far)
         self._pub_progress.publish(p)
 
-    def _finish(self, msg: VehicleState) -> None:
+    def _finish(self, step: int) -> None:
         self._flush()
         r = self._rec.result()
-        out = result_to_msg(r, self._episode or 0, msg.step / self._fs, self._duration, msg.step)
-        out.header.stamp = stamp(msg.step / self._fs)
+        out = result_to_msg(r, self._episode or 0, step / self._fs, self._duration, step)
+        out.header.stamp = stamp(step / self._fs)
         out.car = self._car
         self._pub_result.publish(out)
         # a recorder or echo gets the progress and the result even if this node is stopped right after

@@ -23,9 +23,9 @@ from susp_interfaces.srv import ResetEpisode
 
 from .. import episode, topics
 from ..dds import MatchWait, flush
-from . import steptrace
+from . import steptrace, wire
 from .base import SuspNode
-from .convert import design_to_msg, failed_result, options_to_msg, stamp, state_msg, vehicle_to_msg
+from .convert import design_to_msg, failed_result, options_to_msg, stamp, vehicle_to_msg
 from .lane import Lane
 from .params import ParamSpec, node_specs
 from .qos import clock_qos, lockstep_qos, result_qos
@@ -46,10 +46,10 @@ class PlantNode(SuspNode):
         self._pub_clock = self.create_publisher(ClockMsg, topics.TOPIC_CLOCK, clock_qos(depth))
         self._pub_state = self.create_publisher(VehicleState, topics.TOPIC_STATE, lockstep_qos(depth))
         self._pubs = [(self._pub_state, topics.TOPIC_STATE), (self._pub_clock, topics.TOPIC_CLOCK)]
-        self._state = VehicleState()  # refilled for every state (publish serialises it at once)
-        self.lane.subscribe(RoadInput, topics.TOPIC_ROAD, lambda m: self._event(
-            "road_sample", m.episode_id, m.step, m.elevation), lockstep_qos(depth))
-        self.lane.subscribe(ActuatorCommand, topics.TOPIC_COMMAND, self.command_callback, lockstep_qos(depth))
+        self._state = wire.StateWriter()  # the state's bytes (publish takes them as they are)
+        self.lane.subscribe(RoadInput, topics.TOPIC_ROAD, lambda data: self._event(
+            "road_sample", *wire.road_sample(data)), lockstep_qos(depth), raw=True)
+        self.lane.subscribe(ActuatorCommand, topics.TOPIC_COMMAND, self.command_callback, lockstep_qos(depth), raw=True)
         self.create_subscription(EpisodeResult, topics.TOPIC_RESULT, self.result_callback, result_qos())
         self._reset_clients = {n: self.create_client(ResetEpisode, topics.reset_service_name(n))
                                for n in self.get_parameter("reset_nodes").value}
@@ -122,7 +122,7 @@ class PlantNode(SuspNode):
         for a in actions:
             if isinstance(a, episode.PublishState):
                 steptrace.mark("fill", a.step)
-                msg = state_msg(self._id, a.step, a.t, a.y, a.x, a.element_force, self._state)
+                msg = self._state(self._id, a.step, a.t, a.y, a.x, a.element_force)
                 steptrace.mark("publish", a.step)
                 self._pub_state.publish(msg)
                 steptrace.mark("sent", a.step)
@@ -158,9 +158,9 @@ class PlantNode(SuspNode):
 
         client.call_async(self._req).add_done_callback(answered)
 
-    def command_callback(self, msg: ActuatorCommand) -> None:
-        steptrace.mark("command", msg.step)
-        self._event("command", msg.episode_id, msg.step, msg.force)
+    def command_callback(self, data: bytes) -> None:  # its bytes (wire): no Python message per step
+        steptrace.mark("command", (c := wire.command(data))[1])
+        self._event("command", *c)
 
     def result_callback(self, msg: Any) -> None:
         self._event("result", int(msg.episode_id), msg)

@@ -19,7 +19,7 @@ from ..config import road_from_flat
 from ..core import road as road_mod
 from ..dds import flush, wait_matched
 from ..errors import SuspError
-from ..topics import TOPIC_CLOCK, TOPIC_ROAD, reset_service_name
+from ..topics import ROAD_FRAME, TOPIC_CLOCK, TOPIC_ROAD, reset_service_name
 from .base import SuspNode
 from .convert import stamp, stamp_to_sec
 from .params import ParamSpec, node_specs
@@ -80,7 +80,7 @@ class RoadProfileNode(SuspNode):
             k = self._next
             m = RoadInput()
             m.header.stamp = stamp(k * self._dt)
-            m.header.frame_id = "road"
+            m.header.frame_id = ROAD_FRAME
             m.episode_id = self._episode
             m.step = k
             m.elevation = q[k].tolist()

@@ -94,6 +94,17 @@ w = EpisodeWatch(EpisodePlan.for_plant(Vehicle(), PAPER_DESIGNS["paper-ga-passiv
                  track_contact=True)
 w.stream(0, np.zeros((1, 16, 2)), np.zeros((2, 4)), np.zeros((1, 4, 2)), np.zeros((1, 4, 2))); w.end()
 WARM
+  echo "make setup: compiling the kernels of make demo's laws and nonlinear car (cached in the venv)"
+  python - >>"$LOG" 2>&1 <<'WARM' || fail "the kernels of the demo's laws and nonlinear car did not compile; details in $LOG"
+# the type signatures of the compiled kernels that the demo's controller comparison and nonlinear-car
+# sections reach (about a minute to compile from scratch): those sections at a tenth of their size
+from susp_ros.core.params import PAPER_DESIGNS
+from susp_ros.report import compare_controllers
+from susp_ros.report_nonlinear import nonlinear_study
+passive, active = (list(PAPER_DESIGNS[n].as_dict().values()) for n in ("paper-ga-passive", "paper-ga-active"))
+compare_controllers(passive, active, seed=1, budget=80)
+nonlinear_study(seed=1, budget=20)
+WARM
   mark package "$h"
 fi
 

@@ -37,6 +37,9 @@ and feeds back the delivered forces too: ``u = -K [x; F]``, ``F`` the state's
 from __future__ import annotations
 
 import contextlib
+import os
+import sys
+import threading
 from typing import Any
 
 import numpy as np
@@ -92,11 +95,10 @@ class ControllerNode(SuspNode):
         self.lane.start()
         steptrace.start(NODE)
         # python-control (the LQR solver) takes seconds to import on a loaded machine: import it now,
-        # in the background, rather than inside the first active reset, which the plant times.  Not a
-        # daemon: a node stopped during the import exits once it is done; a daemon thread still importing
-        # a C extension at the interpreter's exit aborted it ('terminate called without an active exception')
-        import threading
-        threading.Thread(target=_preload_lqr, name="preload_lqr", daemon=False).start()
+        # in the background, rather than inside the first active reset, which the plant times (main()
+        # ends a controller stopped during the import without the interpreter's finalisation)
+        if _PRELOAD.ident is None:  # once per process (a container may build more than one controller)
+            _PRELOAD.start()
 
     def rate_reason(self, rate: float, plant_rate: float | None = None) -> str | None:
         """Why ``rate`` cannot be the controller's rate for ``plant_rate`` (default: the plant rate known), or None."""
@@ -190,5 +192,17 @@ def _preload_lqr() -> None:
         import control  # noqa: F401 - warms the import for lqr_mod.lqr_gain
 
 
+#: the background import of python-control (started by the node)
+_PRELOAD = threading.Thread(target=_preload_lqr, name="preload_lqr", daemon=True)
+
+
 def main(args: list[str] | None = None) -> int:
-    return run_node(ControllerNode, SPECS, NODE, args)
+    code = run_node(ControllerNode, SPECS, NODE, args)
+    if _PRELOAD.is_alive():
+        # stopped while python-control is still being imported: a thread inside an extension module's import
+        # aborted the interpreter's finalisation ('terminate called without an active exception'), and waiting
+        # for the import would take the stop past its 2 s; so the process ends here, its output flushed
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
+    return code

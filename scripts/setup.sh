@@ -68,8 +68,10 @@ if ! fresh package "$h" || [ ! -x "$VENV/lib/susp_ros/plant" ] || [ ! -x "$VENV/
   echo "make setup: installing susp_ros into $VENV"
   python -m pip install --disable-pip-version-check --no-deps --no-build-isolation --force-reinstall . >>"$LOG" 2>&1 \
     || fail "pip install . of susp_ros failed; details in $LOG"
-  echo "make setup: compiling the batch evaluator's numba kernels (cached in the venv)"
-  python - >>"$LOG" 2>&1 <<'WARM' || fail "the batch evaluator's numba kernel did not compile; details in $LOG"
+  # numba caches a kernel next to its source file: the tests run the source tree, make demo, the nodes and
+  # the commands the installed copy, so both are compiled, side by side (numba compiles on one core)
+  echo "make setup: compiling the numba kernels of the batch evaluator, the nodes and make demo (cached in the venv and the tree)"
+  WARM_PY=$(cat <<'WARM'
 from susp_ros.core.evaluate import EpisodeConfig, evaluate
 from susp_ros.core.params import PAPER_DESIGNS
 for par in (True, False):
@@ -93,11 +95,8 @@ plant.step(np.zeros(4), np.zeros(4), np.zeros(4)); plant.element_force()
 w = EpisodeWatch(EpisodePlan.for_plant(Vehicle(), PAPER_DESIGNS["paper-ga-passive"], "passive", 1000.0, 0.01),
                  track_contact=True)
 w.stream(0, np.zeros((1, 16, 2)), np.zeros((2, 4)), np.zeros((1, 4, 2)), np.zeros((1, 4, 2))); w.end()
-WARM
-  echo "make setup: compiling the kernels of make demo's laws and nonlinear car (cached in the venv)"
-  python - >>"$LOG" 2>&1 <<'WARM' || fail "the kernels of the demo's laws and nonlinear car did not compile; details in $LOG"
-# the type signatures of the compiled kernels that the demo's controller comparison and nonlinear-car
-# sections reach (about a minute to compile from scratch): those sections at a tenth of their size
+# the type signatures of the kernels that make demo's controller comparison and nonlinear-car
+# sections reach: those sections at a tenth of their size
 from susp_ros.core.params import PAPER_DESIGNS
 from susp_ros.report import compare_controllers
 from susp_ros.report_nonlinear import nonlinear_study
@@ -105,6 +104,13 @@ passive, active = (list(PAPER_DESIGNS[n].as_dict().values()) for n in ("paper-ga
 compare_controllers(passive, active, seed=1, budget=80)
 nonlinear_study(seed=1, budget=20)
 WARM
+)
+  env -u PYTHONPATH python - <<<"$WARM_PY" >"$LOG.tree" 2>&1 &  # the source tree (the current directory)
+  tree_pid=$!
+  (cd "$VENV" && env -u PYTHONPATH python -P - <<<"$WARM_PY") >>"$LOG" 2>&1 \
+    || fail "the numba kernels of the installed copy did not compile; details in $LOG"
+  wait "$tree_pid" || fail "the numba kernels of the source tree did not compile; details in $LOG.tree"
+  cat "$LOG.tree" >>"$LOG" && rm -f "$LOG.tree"
   mark package "$h"
 fi
 

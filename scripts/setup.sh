@@ -107,7 +107,9 @@ WARM
 )
   env -u PYTHONPATH python - <<<"$WARM_PY" >"$LOG.tree" 2>&1 &  # the source tree (the current directory)
   tree_pid=$!
-  (cd "$VENV" && env -u PYTHONPATH python -P - <<<"$WARM_PY") >>"$LOG" 2>&1 \
+  # the installed copy finds its share/ (config files) through AMENT_PREFIX_PATH, which step 4 adds to activate
+  (cd "$VENV" && env -u PYTHONPATH AMENT_PREFIX_PATH="$VENV${AMENT_PREFIX_PATH:+:$AMENT_PREFIX_PATH}" \
+     python -P - <<<"$WARM_PY") >>"$LOG" 2>&1 \
     || fail "the numba kernels of the installed copy did not compile; details in $LOG"
   wait "$tree_pid" || fail "the numba kernels of the source tree did not compile; details in $LOG.tree"
   cat "$LOG.tree" >>"$LOG" && rm -f "$LOG.tree"

@@ -75,6 +75,12 @@ def test_evaluator_sigint_mid_batch(tmp_path):
             client = ActionClient(node, EvaluateDesigns, f"/evaluator_b{i}/evaluate")
             spin = lambda: rclpy.spin_once(node, timeout_sec=0.05)  # noqa: E731
             wait_until(client.server_is_ready, 60, f"the action server of evaluator_b{i}", step=spin)
+            # a goal of one passive design first, asked again until answered: an answer can be lost before
+            # the server's response writer has matched this client (the batch's acceptance once never came)
+            one = [DesignMsg(**{k: d[k] for k in DESIGN_NAMES})]
+            probes = (client.send_goal_async(EvaluateDesigns.Goal(mode="passive", batch_id=0, designs=one))
+                      for _ in range(6))
+            assert any(poll_until(f.done, 10, step=spin) for f in probes), "no goal answered within 60 s"
             goal = EvaluateDesigns.Goal(mode="active", batch_id=1,
                                         designs=[DesignMsg(**{k: d[k] for k in DESIGN_NAMES})] * 600)
             fut = client.send_goal_async(goal)

@@ -90,7 +90,7 @@ def run_node(factory: Callable[[], Any], specs: Iterable[ParamSpec], node_name: 
         rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO if drains else None)
         node = factory()
         stop.attach(node, drains)
-        if stop.received:  # a stop signal while the node was being built: straight to its shutdown
+        if stop.received or not rclpy.ok():  # a stop signal while the node was being built: to its shutdown
             pass
         elif spin is not None:
             code = spin(node)

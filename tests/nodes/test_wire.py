@@ -6,6 +6,10 @@ back to that message's values, on the fast path and on the fallback (another fra
 """
 from __future__ import annotations
 
+import subprocess
+import sys
+import textwrap
+
 import numpy as np
 import pytest
 from rclpy.serialization import deserialize_message, serialize_message
@@ -14,6 +18,7 @@ from susp_interfaces.msg import ActuatorCommand, EpisodeResult, RoadInput, Vehic
 from susp_ros.core.model import OUTPUT_NAMES
 from susp_ros.nodes import wire
 from susp_ros.nodes.convert import stamp, state_msg
+from tests.waiting import spin_for, wait_until
 
 FIELDS = [f for f in VehicleState.get_fields_and_field_types() if f != "header"]
 
@@ -76,3 +81,100 @@ def test_other_layouts_are_read_through_rclpy() -> None:
 def test_a_message_with_variable_fields_has_no_fixed_layout() -> None:
     with pytest.raises(TypeError, match="not a fixed-size primitive field"):
         wire.Layout(EpisodeResult)
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_road_bytes_are_the_typed_road_sample(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    q, qd = rng.standard_normal(4) * 0.01, rng.standard_normal(4)
+    episode, step, t = int(rng.integers(0, 2**32)), int(rng.integers(0, 2**40)), float(rng.uniform(0, 1e4))
+    ref = RoadInput(episode_id=episode, step=step, elevation=q.tolist(), rate=qd.tolist())
+    ref.header.stamp, ref.header.frame_id = stamp(t), "road"
+    data = wire.RoadWriter()(episode, step, t, q, qd)
+    assert len(data) == len(serialize_message(ref)) == wire.ROAD.size  # (rclpy leaves its padding unset)
+    _same(deserialize_message(data, RoadInput), ref, ["episode_id", "step", "elevation", "rate"])
+    got = wire.road_sample(data)
+    assert got[:2] == (episode, step) and np.array_equal(got[2], q)
+
+
+def test_the_controllers_view_of_a_state_and_its_answer() -> None:
+    """control_view on the plant's bytes and on rclpy's (a big step and episode: unsigned, 32 / 64 bit)."""
+    rng = np.random.default_rng(5)
+    y, x, f = rng.standard_normal(len(OUTPUT_NAMES)), rng.standard_normal(16), rng.standard_normal(4) * 1e3
+    y[[OUTPUT_NAMES.index(f"force_{i}") for i in range(1, 5)]] = f
+    episode, step, t = 2**32 - 1, 2**63 + 5, 12345.678901234
+    ref = state_msg(episode, step, t, y, x)
+    for data in (wire.StateWriter()(episode, step, t, y, x), serialize_message(ref)):
+        head, xv, fv = wire.control_view(data)
+        assert head == (ref.header.stamp.sec, ref.header.stamp.nanosec, episode, step)
+        assert np.array_equal(xv, x) and np.array_equal(fv, ref.actuator_force)
+        answer = wire.CommandWriter().answer(head, np.array([1.0, -2.0, 3.0, -4.0]), False)
+        cmd = deserialize_message(answer, ActuatorCommand)
+        assert (cmd.header.stamp, cmd.episode_id, cmd.step) == (ref.header.stamp, episode, step)
+        assert list(cmd.force) == [1.0, -2.0, 3.0, -4.0] and cmd.saturated is False
+    other = VehicleState(episode_id=3, step=4, x=x.tolist())  # frame_id "": the fallback
+    head, xv, _ = wire.control_view(serialize_message(other))
+    assert head == (0, 0, 3, 4) and np.array_equal(xv, x)
+
+
+def test_packing_needs_the_layouts_order() -> None:
+    with pytest.raises(ValueError, match="not in the layout's order"):
+        wire.COMMAND.packing("step", "episode_id")
+
+
+def test_padded_bytes_fit_and_longer_do_not() -> None:
+    data = serialize_message(ActuatorCommand(episode_id=1, step=2, header=VehicleState().header.__class__(
+        frame_id="base_link")))
+    assert len(data) == wire.COMMAND.size == 77
+    assert wire.COMMAND.fits(data) and wire.COMMAND.fits(data + b"\0\0\0")
+    assert not wire.COMMAND.fits(data + b"\0\0\0\0") and not wire.COMMAND.fits(data[:-1])
+
+
+_PUBLISHER = textwrap.dedent("""
+    import sys, time
+    import numpy as np, rclpy
+    from susp_interfaces.msg import ActuatorCommand
+    from susp_ros.nodes import wire
+    from susp_ros.nodes.qos import lockstep_qos
+    rclpy.init()
+    node = rclpy.create_node("wire_test_publisher")
+    pub = node.create_publisher(ActuatorCommand, "wire_test/command", lockstep_qos())
+    data = wire.CommandWriter().answer((1, 2, 3, 4), np.array([1.0, 2.0, 3.0, 4.0]), True)
+    while not pub.get_subscription_count():
+        time.sleep(0.01)
+    for _ in range(5):
+        pub.publish(data)
+    sys.stdin.read()
+""")
+
+
+def test_a_command_from_another_process_takes_the_fast_path() -> None:
+    """The bytes a subscription takes from another process (padded by Fast DDS) are read without rclpy:
+    the plant's take of every command (the fallback would deserialise a Python message per step)."""
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    node = rclpy.create_node("wire_test_subscriber", context=ctx)
+    executor = SingleThreadedExecutor(context=ctx)
+    executor.add_node(node)
+    got: list[bytes] = []
+    from susp_ros.nodes.qos import lockstep_qos
+
+    node.create_subscription(ActuatorCommand, "wire_test/command", got.append, lockstep_qos(), raw=True)
+    child = subprocess.Popen([sys.executable, "-c", _PUBLISHER], stdin=subprocess.PIPE)
+    try:
+        wait_until(lambda: len(got) == 5 or child.poll() is not None, 60.0, "5 commands from the publisher",
+                   step=lambda: executor.spin_once(timeout_sec=0.05))
+        spin_for(0.2, lambda: executor.spin_once(timeout_sec=0.05))
+    finally:
+        assert child.stdin is not None
+        child.stdin.close()
+        child.wait(timeout=30)
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.shutdown(context=ctx)
+    assert len(got) == 5
+    assert all(wire.COMMAND.fits(g) for g in got), {len(g) for g in got}
+    assert wire.command(got[0])[:2] == (3, 4)

@@ -73,7 +73,7 @@ def echo(raw: bool) -> None:
         pub.publish(c)
 
     def on_state_bytes(data: bytes) -> None:
-        pub.publish(command(wire.STATE.read(data), zero, False))
+        pub.publish(command.answer(wire.control_view(data)[0], zero, False))
 
     lane.subscribe(VehicleState, STATE, on_state_bytes if raw else on_state, lockstep_qos(), raw=raw)
     lane.start()

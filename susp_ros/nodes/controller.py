@@ -37,6 +37,7 @@ and feeds back the delivered forces too: ``u = -K [x; F]``, ``F`` the state's
 from __future__ import annotations
 
 import contextlib
+import math
 import os
 import sys
 import threading
@@ -156,20 +157,19 @@ class ControllerNode(SuspNode):
                                           lqr_actuator_model=str(p["lqr.actuator_model"])).law
 
     def state_callback(self, data: bytes) -> None:
-        msg = wire.STATE.read(data)
-        step = int(msg["step"])
-        steptrace.mark("state", step)
+        head, x, f_delivered = wire.control_view(data)
+        steptrace.mark("state", head[3])
         with self._lock:
-            self._answer(msg, step)
+            self._answer(head, x, f_delivered)
 
-    def _answer(self, msg: Any, step: int) -> None:
-        if self._episode is None or int(msg["episode_id"]) != self._episode:
+    def _answer(self, head: tuple[int, int, int, int], x: np.ndarray, f_delivered: np.ndarray) -> None:
+        step = head[3]
+        if self._episode is None or head[2] != self._episode:
             return
-        x = np.array(msg["x"], dtype=float)
         K = self._law.K if self._law is not None else None
         if K is not None and K.shape[2] > x.size:  # the LQR designed on the lag: u = -K [x; F delivered]
-            x = np.concatenate([x, np.asarray(msg["actuator_force"], dtype=float)])
-        if not np.all(np.isfinite(x)):
+            x = np.concatenate([x, f_delivered])
+        if not all(map(math.isfinite, x.tolist())):
             self.warn_throttled("x", f"dropping state {step} with a non-finite value")
             return
         if step % self._every:
@@ -178,7 +178,7 @@ class ControllerNode(SuspNode):
             return  # passive: no actuator, nothing to command
         f, sat = clip_forces(self._law.force(x[None]), self._limit)
         self._f, self._sat = f[0], bool(sat[0])
-        cmd = self._command(msg, self._f, self._sat)  # the state's stamp, episode and step
+        cmd = self._command.answer(head, self._f, self._sat)  # the state's stamp, episode and step
         steptrace.mark("publish", step)
         self._pub.publish(cmd)
         steptrace.mark("sent", step)

@@ -26,10 +26,16 @@ __all__ = ["design_to_msg", "design_from_msg", "vehicle_to_msg", "vehicle_from_m
            "state_msg", "failed_result", "progress_to_msg", "STATE_OUTPUT_FIELDS"]
 
 
+def stamp_parts(t: float) -> tuple[int, int]:
+    """(sec, nanosec) of a sim time in seconds, rounded to the nanosecond: the one rule of every stamp."""
+    ns = int(round(t * 1e9))
+    return ns // 1_000_000_000, ns % 1_000_000_000
+
+
 def stamp(t: float) -> Time:
     """builtin_interfaces/Time of a sim time in seconds (rounded to the nanosecond)."""
-    ns = int(round(t * 1e9))
-    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+    sec, nanosec = stamp_parts(t)
+    return Time(sec=sec, nanosec=nanosec)
 
 
 def stamp_to_sec(s: Time) -> float:

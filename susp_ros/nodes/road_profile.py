@@ -19,9 +19,10 @@ from ..config import road_from_flat
 from ..core import road as road_mod
 from ..dds import flush, wait_matched
 from ..errors import SuspError
-from ..topics import ROAD_FRAME, TOPIC_CLOCK, TOPIC_ROAD, reset_service_name
+from ..topics import TOPIC_CLOCK, TOPIC_ROAD, reset_service_name
+from . import wire
 from .base import SuspNode
-from .convert import stamp, stamp_to_sec
+from .convert import stamp_to_sec
 from .params import ParamSpec, node_specs
 from .qos import lockstep_qos, small_qos
 from .runner import run_node
@@ -38,6 +39,7 @@ class RoadProfileNode(SuspNode):
         super().__init__(NODE, SPECS)
         depth = int(self.get_parameter("qos_depth").value)
         self._pub = self.create_publisher(RoadInput, TOPIC_ROAD, lockstep_qos(depth))
+        self._road = wire.RoadWriter()
         self.create_subscription(ClockMsg, TOPIC_CLOCK, self.clock_callback, small_qos())
         self.create_service(ResetEpisode, reset_service_name(NODE), self.reset_callback)
         self._q: np.ndarray | None = None
@@ -78,14 +80,7 @@ class RoadProfileNode(SuspNode):
         k_last = min(k_last, q.shape[0] - 1)
         while self._next <= k_last:
             k = self._next
-            m = RoadInput()
-            m.header.stamp = stamp(k * self._dt)
-            m.header.frame_id = ROAD_FRAME
-            m.episode_id = self._episode
-            m.step = k
-            m.elevation = q[k].tolist()
-            m.rate = qd[k].tolist()
-            self._pub.publish(m)
+            self._pub.publish(self._road(self._episode, k, k * self._dt, q[k], qd[k]))  # its bytes (wire)
             self._next += 1
             if self._next == q.shape[0]:  # the episode's last sample: every reader gets the whole road
                 flush(self, [(self._pub, TOPIC_ROAD)], float(self.get_parameter("flush_timeout").value),

@@ -159,8 +159,8 @@ def clip_forces(f: np.ndarray, limit: float | None) -> tuple[np.ndarray, np.ndar
     """
     if limit is None:
         return f, np.zeros(f.shape[0], dtype=bool)
-    sat = np.any(np.abs(f) > limit, axis=1)
-    return np.clip(f, -limit, limit), sat
+    sat = np.logical_or.reduce(np.abs(f) > limit, axis=1)  # np.any and np.clip, without their wrappers' cost
+    return np.minimum(np.maximum(f, -limit), limit), sat
 
 
 def force_limit(value: float) -> float | None:

@@ -205,6 +205,8 @@ def backward_jerk(acc: np.ndarray, fs: float, prev: np.ndarray | None = None) ->
     """
     acc = np.asarray(acc, dtype=float)
     p = acc[..., :1] if prev is None else np.asarray(prev, dtype=float)[..., None]
+    if acc.shape[-1] == 1:  # one sample (the plant's step): the same two operations, fewer calls
+        return (acc - p) * fs
     d = np.empty_like(acc)  # np.diff(acc, prepend=p), without concatenating
     np.subtract(acc[..., :1], p, out=d[..., :1])
     np.subtract(acc[..., 1:], acc[..., :-1], out=d[..., 1:])

@@ -303,7 +303,12 @@ def goal_error(duration: float) -> str | None:
 
 def _finite(values: Any) -> np.ndarray | None:
     v = np.array(values, dtype=float)
-    return v if np.isfinite(v).all() else None
+    return v if _all_finite(v) else None
+
+
+def _all_finite(v: np.ndarray) -> bool:
+    """``np.isfinite(v).all()`` for the few values of one step, at a fifth of its cost."""
+    return all(map(math.isfinite, v.ravel().tolist()))
 
 
 class LockstepEpisode:
@@ -506,7 +511,7 @@ class LockstepEpisode:
             if k > 0 and not self._integrate(k, q):
                 return out
             x = self.plant.x
-            if not np.isfinite(x).all():
+            if not _all_finite(x):
                 out += self._fail(f"the response diverged at step {k} (non-finite state)")
                 return out
             self.q_prev = q

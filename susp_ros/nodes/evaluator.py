@@ -60,11 +60,16 @@ class EvaluatorNode(SuspNode):
         out = EvaluateDesigns.Result()
         try:
             cfg = self.episode_config(g.mode, g.controller)
+            if n == 0:  # an empty population: no episode to run, an empty answer
+                goal_handle.succeed()
+                return out
             x = np.array([[getattr(d, k) for k in DESIGN_NAMES] for d in g.designs], dtype=float).reshape(n, 6)
             lw = None
             if len(g.lqr_log_weights):
+                _per_design("lqr_log_weights", len(g.lqr_log_weights), n, 16)
                 lw = np.asarray(g.lqr_log_weights, dtype=float).reshape(n, 16)
             names = list(g.controller_param_names)
+            _per_design("controller_param_values", len(g.controller_param_values), n, len(names))
             vals = np.asarray(g.controller_param_values, dtype=float).reshape(n, len(names)) if names else None
             law = {k: vals[:, j] for j, k in enumerate(names)} if vals is not None else None
             chunk = int(self.get_parameter("chunk").value)
@@ -95,6 +100,12 @@ class EvaluatorNode(SuspNode):
             self._engine.close()
             self._engine = None
         super().destroy_node()
+
+
+def _per_design(field: str, size: int, n: int, each: int) -> None:
+    """A goal's flat per-design array must hold ``each`` values for every one of its ``n`` designs."""
+    if size != n * each:
+        raise SuspError(f"{field} has {size} values for {n} designs ({each} per design)")
 
 
 def main(args: list[str] | None = None) -> int:

@@ -102,7 +102,7 @@ def test_active_graph_with_every_element_on_equals_the_batch_evaluator_and_the_b
     # the recorder's bag of the episode, read by rosbags with the types of the bag's own schemas
     bag = wait_for_bag(d / "bags" / "episode_31.mcap", timeout=30)
     with AnyReader([bag]) as r:
-        conns = [c for c in r.connections if c.topic in ("/episode_result", "/vehicle_state")]
+        conns = [c for c in r.connections if c.topic in ("/episode_result", "/vehicle_state", "/road_input")]
         msgs = [(c.topic, r.deserialize(raw, c.msgtype)) for c, _, raw in r.messages(connections=conns)]
     result = [m for t, m in msgs if t == "/episode_result" and m.episode_id == 31]
     assert len(result) == 1
@@ -116,6 +116,14 @@ def test_active_graph_with_every_element_on_equals_the_batch_evaluator_and_the_b
     states = [m for t, m in msgs if t == "/vehicle_state"]
     assert len(states) == 1001
     assert any(np.any(np.asarray(s.element_force) != 0.0) for s in states), "no element force recorded"
+    # the road node's samples (published as their bytes): the road every state used, step by step
+    road = [m for t, m in msgs if t == "/road_input" and m.episode_id == 31]
+    assert [m.step for m in road] == [s.step for s in states] == list(range(1001))
+    assert {m.header.frame_id for m in road} == {"road"}
+    assert all((m.header.stamp.sec, m.header.stamp.nanosec) == (s.header.stamp.sec, s.header.stamp.nanosec)
+               for m, s in zip(road, states, strict=True))
+    np.testing.assert_array_equal([m.elevation for m in road], [s.road_elevation for s in states])
+    assert np.ptp([m.elevation for m in road]) > 0.1, "the bump is missing"
 
 
 def test_passive_graph_with_every_element_on_equals_the_batch_evaluator(car_graph):

@@ -4,9 +4,9 @@ rclpy converts a message to its C struct and serialises it on every publish (~20
 ``VehicleState`` here), and builds a new Python message on every take (~50 us): together about a
 third of a lockstep round trip (``bench/bench_step_budget.py``).  A publisher also takes the
 serialised bytes, and a subscription created with ``raw=True`` hands them over as they came.  So
-the plant, the controller and iso_metrics exchange ``/vehicle_state`` and ``/actuator_command`` as
-bytes laid out here; what goes on the wire is the same message (``ros2 topic echo``, the recorder,
-car_view and any other reader see no difference).
+the plant, the controller and iso_metrics exchange ``/vehicle_state`` and ``/actuator_command``, and the
+road node publishes ``/road_input``, as bytes laid out here; what goes on the wire is the same message
+(``ros2 topic echo``, the recorder, car_view and any other reader see no difference).
 
 :class:`Layout` derives the layout of a fixed-size message from the type's own field list
 (``get_fields_and_field_types``, i.e. the ``.msg`` definition): rmw's CDR (XCDR1, little endian,
@@ -216,7 +216,7 @@ def command(data: bytes) -> tuple[int, int, np.ndarray]:
     """The plant's view of an ``ActuatorCommand``'s bytes: episode id, step answered, forces (4,) (N)."""
     if COMMAND.fits(data):
         v = _COMMAND_IN[0].unpack_from(data, _COMMAND_IN[1])
-        return v[0], v[1], np.array(v[2:6])
+        return v[0], v[1], np.array(v[2:])
     c = COMMAND.read(data)
     return int(c["episode_id"]), int(c["step"]), np.array(c["force"], dtype=float)
 
@@ -225,7 +225,7 @@ def road_sample(data: bytes) -> tuple[int, int, np.ndarray]:
     """The plant's view of a ``RoadInput``'s bytes: episode id, step, elevations (4,) (m)."""
     if ROAD.fits(data):
         v = _ROAD_IN[0].unpack_from(data, _ROAD_IN[1])
-        return v[0], v[1], np.array(v[2:6])
+        return v[0], v[1], np.array(v[2:])
     r = ROAD.read(data)
     return int(r["episode_id"]), int(r["step"]), np.array(r["elevation"], dtype=float)
 
